@@ -1,0 +1,13 @@
+"""Weighted sample elimination (Cem Yuksel, Eurographics 2015).
+
+Plain functions over numpy arrays:
+
+- :func:`eliminate` selects ``n`` of ``M`` samples with the Poisson disk property,
+  optionally in progressive order (every power-of-two prefix is itself blue noise);
+- :func:`r_max`, :func:`rho` and :func:`power_spectrum` are the paper's statistics (Sec. 4);
+- :func:`register` registers the Mitsuba 3 sampler plugin ``<sampler type="elimination">``.
+"""
+
+from . import _llvm
+
+_llvm.configure()  # before anything can start Dr.Jit's LLVM backend

@@ -1,0 +1,1 @@
+"""Mitsuba 3 XML scenes shipped with the project (package data, so installs carry them)."""
