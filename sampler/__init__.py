@@ -11,3 +11,6 @@ Plain functions over numpy arrays:
 from . import _llvm
 
 _llvm.configure()  # before anything can start Dr.Jit's LLVM backend
+
+from .elimination import eliminate  # noqa: E402
+from .weights import r_max  # noqa: E402

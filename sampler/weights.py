@@ -1,0 +1,133 @@
+"""Radii and pair weights of weighted sample elimination (Yuksel 2015, Sec. 3.1-3.2).
+
+- :func:`r_max`: the maximal Poisson disk radius of ``n`` samples in a domain, eq. (2) in 2D and
+  3D, eq. (3) (close packing of hyperspheres, an overestimate) in other dimensions.
+- :func:`default_weight`: eq. (1) with weight limiting, eq. (4):
+  ``w_ij = (1 - dhat_ij / d_max) ** alpha`` with ``dhat_ij = clamp(d_ij, d_min, d_max)``,
+  where ``d_max = 2 r_max`` and ``d_min = 2 r_min``.
+- :func:`d_min_default`: ``2 r_min`` of eq. (5), ``r_min = r_max (1 - (n/M)**gamma) beta``.
+- :func:`pair_weights` evaluates a user weight callable (the *weight protocol*) and checks it.
+- :func:`quantize` turns pair weights into exact fixed-point integers.
+
+Why fixed point: the elimination order depends on comparisons of summed weights. Summing
+floats in a different order (a parallel or a sequential implementation) changes the last bits
+and with them the order. Integer sums are exact in any order, so every implementation that
+uses the same quantized pair weights makes the same decisions.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit
+
+#: A pair weight callable ``weight(d, i, j, d_max) -> w``: see :func:`pair_weights`.
+WeightFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]
+
+# Quantized sums must fit int64: every sum of one row's |q_ij| stays below 2**62.
+_SUM_LIMIT_LOG2 = 62
+
+
+def sphere_constant(dim: int) -> float:
+    """C_d with V_d = C_d r**d the volume of a d-ball: C_1 = 2, C_2 = pi, C_d = C_{d-2} 2 pi / d."""
+    c = 2.0 if dim % 2 else math.pi
+    for d in range(3 if dim % 2 else 4, dim + 1, 2):
+        c *= 2.0 * math.pi / d
+    return c
+
+
+def r_max(dim: int, n: int, volume: float = 1.0) -> float:
+    """Maximal Poisson disk radius of ``n`` samples in a ``dim``-dimensional domain of ``volume``.
+
+    2D: ``sqrt(A / (2 sqrt(3) n))`` (hexagonal packing), 3D: ``cbrt(A / (4 sqrt(2) n))``
+    (eq. 2); other dimensions: ``(A / (C_d n)) ** (1/d)`` (eq. 3, an overestimate).
+    """
+    if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 1:
+        raise ValueError(f"dim must be a positive integer, got {dim!r}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    volume = float(volume)
+    if not (math.isfinite(volume) and volume > 0):
+        raise ValueError(f"volume must be positive and finite, got {volume!r}")
+    if dim == 2:
+        return math.sqrt(volume / (2.0 * math.sqrt(3.0) * n))
+    if dim == 3:
+        return (volume / (4.0 * math.sqrt(2.0) * n)) ** (1.0 / 3.0)
+    return (volume / (sphere_constant(dim) * n)) ** (1.0 / dim)
+
+
+def d_min_default(d_max: float, n: int, m: int, beta: float, gamma: float) -> float:
+    """``2 r_min`` of eq. (5) for ``d_max = 2 r_max``: ``d_max (1 - (n/m)**gamma) beta``."""
+    return d_max * (1.0 - (n / m) ** gamma) * beta
+
+
+@njit(cache=True, inline="always")
+def default_weight_scalar(d: float, d_max: float, d_min: float, alpha: float) -> float:
+    """Eq. (1)/(4) for one pair; shared by every code path so all see identical floats."""
+    dh = d
+    if dh < d_min:
+        dh = d_min
+    if dh > d_max:
+        dh = d_max
+    return (1.0 - dh / d_max) ** alpha
+
+
+@njit(cache=True)
+def _default_weight_array(d, d_max, d_min, alpha):
+    out = np.empty(d.shape[0])
+    for k in range(d.shape[0]):
+        out[k] = default_weight_scalar(d[k], d_max, d_min, alpha)
+    return out
+
+
+def default_weight(d: np.ndarray, d_max: float, d_min: float, alpha: float) -> np.ndarray:
+    """Eq. (1) with weight limiting (4) for an array of pair distances (all <= 1)."""
+    d = np.ascontiguousarray(d, dtype=np.float64).ravel()
+    return _default_weight_array(d, float(d_max), float(d_min), float(alpha))
+
+
+def pair_weights(
+    weight: WeightFunction, d: np.ndarray, i: np.ndarray, j: np.ndarray, d_max: float
+) -> np.ndarray:
+    """Call a user weight function on candidate pairs and check what it returns.
+
+    The weight protocol: ``weight(d, i, j, d_max)`` receives 1-D arrays of equal length, one
+    entry per ordered candidate pair (every pair within ``d_max`` appears once as (i, j) and once
+    as (j, i)): ``d`` the (toroidal when tiling) Euclidean distances, ``i`` the sample that
+    receives the contribution, ``j`` the one that contributes, and the current ``d_max``. It
+    returns float weights ``w_ij`` of ``d``'s shape; ``w_ij`` need not equal ``w_ji``.
+    """
+    w = weight(d, i, j, d_max)
+    if not isinstance(w, np.ndarray):
+        w = np.asarray(w)
+    if w.shape != d.shape:
+        raise ValueError(
+            f"weight callable must return an array of shape {d.shape} (one weight per pair), "
+            f"got shape {w.shape}"
+        )
+    if w.dtype.kind not in "fiu" or w.dtype == np.bool_:
+        raise ValueError(f"weight callable must return real numbers, got dtype {w.dtype}")
+    w = w.astype(np.float64, copy=False)
+    if not np.all(np.isfinite(w)):
+        raise ValueError("weight callable returned NaN or infinite weights")
+    return w
+
+
+def quantization_scale(max_degree: np.ndarray, max_abs_weight: np.ndarray) -> np.ndarray:
+    """Power-of-two fixed-point scale per set: ``scale * max_degree * max|w| <= 2**62``.
+
+    A power of two makes ``w * scale`` exact, so the quantized value only depends on ``w``.
+    """
+    bound = np.maximum(np.asarray(max_degree, np.float64), 1.0) * np.asarray(
+        max_abs_weight, np.float64
+    )
+    bound = np.where(bound > 0, bound, 1.0)
+    _, exponent = np.frexp(bound)  # bound <= 2**exponent
+    return np.ldexp(1.0, _SUM_LIMIT_LOG2 - exponent)
+
+
+def quantize(w: np.ndarray, scale: float | np.ndarray) -> np.ndarray:
+    """Fixed-point pair weights ``rint(w * scale)`` as int64."""
+    return np.rint(w * scale).astype(np.int64)
