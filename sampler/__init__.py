@@ -14,3 +14,14 @@ _llvm.configure()  # before anything can start Dr.Jit's LLVM backend
 
 from .elimination import eliminate  # noqa: E402
 from .weights import r_max  # noqa: E402
+
+
+def register() -> None:
+    """Register the Mitsuba 3 sampler ``<sampler type="elimination">`` for the current variant.
+
+    Mitsuba is imported here, not at ``import sampler``, so importing the package picks no
+    variant; call ``mi.set_variant(...)`` first.
+    """
+    from . import plugin
+
+    plugin.register()

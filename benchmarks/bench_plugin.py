@@ -1,0 +1,143 @@
+"""Benchmark of the Mitsuba sampler plugin (issue 3, section 6).
+
+1. ``mi.render`` time with ``<sampler type="elimination">`` against ``independent`` at the same
+   spp: 512x512, 64 spp, ``direct``, a thin-lens camera, kernels warm (one untimed render per
+   sampler first), one process, repeats interleaved (E, I, E, I, ...) so that load changes on a
+   shared machine hit both alike. Reported: the median of the per-pair ratios and the ratio of
+   the best times.
+2. Generation of the default 64-sample set family: cold (a new process, empty cache folder, so
+   including Numba's compilation of the elimination kernels), warm (same process, generated
+   again without cache), from the disk cache (a new process) and from the memory cache.
+
+    python benchmarks/bench_plugin.py [--res 512] [--spp 64] [--repeats 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import sampler  # LLVM setup before mitsuba
+from sampler import sets
+import drjit as dr
+import mitsuba as mi
+
+
+def bench_scene(sampler_type: str, res: int, spp: int):
+    T = mi.ScalarTransform4f
+    diffuse = lambda rgb: {"type": "diffuse", "reflectance": {"type": "rgb", "value": rgb}}  # noqa: E731
+    return mi.load_dict({
+        "type": "scene",
+        "integrator": {"type": "direct"},
+        "sensor": {
+            "type": "thinlens", "fov": 35, "aperture_radius": 0.1, "focus_distance": 6.0,
+            "to_world": T().look_at(origin=[0, 1.5, 6], target=[0, 0.6, 0], up=[0, 1, 0]),
+            "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
+            "sampler": {"type": sampler_type, "sample_count": spp},
+        },
+        "light": {"type": "rectangle",
+                  "to_world": T().translate([-1, 3.5, 1]).rotate([1, 0, 0], 90).scale(0.6),
+                  "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 20}}},
+        "floor": {"type": "rectangle", "to_world": T().rotate([1, 0, 0], -90).scale(10),
+                  "bsdf": {"type": "diffuse", "reflectance": {
+                      "type": "checkerboard", "to_uv": T().scale(20)}}},
+        "wall": {"type": "rectangle", "to_world": T().translate([0, 0, -3]).scale(10),
+                 "bsdf": diffuse([0.5, 0.5, 0.6])},
+        "near": {"type": "sphere", "center": [-0.9, 0.5, 2.2], "radius": 0.5,
+                 "bsdf": diffuse([0.8, 0.3, 0.2])},
+        "focus": {"type": "sphere", "center": [0.4, 0.6, 0], "radius": 0.6,
+                  "bsdf": {"type": "roughplastic", "alpha": 0.2}},
+    })
+
+
+def timed_render(scene, seed: int) -> float:
+    t = time.perf_counter()
+    image = mi.render(scene, seed=seed)
+    dr.eval(image)
+    dr.sync_thread()
+    return time.perf_counter() - t
+
+
+def render_ratio(res: int, spp: int, repeats: int) -> dict:
+    scenes = {name: bench_scene(name, res, spp) for name in ("elimination", "independent")}
+    for sc in scenes.values():  # compile kernels, load sets
+        timed_render(sc, 0)
+    times = {name: [] for name in scenes}
+    for _ in range(repeats):
+        for name, sc in scenes.items():
+            times[name].append(timed_render(sc, 0))
+    pairs = [e / i for e, i in zip(times["elimination"], times["independent"])]
+    return {
+        "resolution": res, "spp": spp, "repeats": repeats,
+        "seconds": {name: [round(t, 4) for t in ts] for name, ts in times.items()},
+        "ratio_median_of_pairs": round(statistics.median(pairs), 4),
+        "ratio_of_best": round(min(times["elimination"]) / min(times["independent"]), 4),
+    }
+
+
+_CHILD = """
+import json, sys, time
+t = time.perf_counter()
+from sampler import sets
+t_import = time.perf_counter() - t
+t = time.perf_counter()
+sets.load(64)
+t_load = time.perf_counter() - t
+t = time.perf_counter()
+sets.generate(64)
+t_generate = time.perf_counter() - t
+t = time.perf_counter()
+sets.load(64)
+t_memory = time.perf_counter() - t
+print(json.dumps({"import": t_import, "load": t_load, "generate_warm": t_generate,
+                  "memory": t_memory}))
+"""
+
+
+def generation_times() -> dict:
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "XDG_CACHE_HOME": cache}
+        runs = [json.loads(subprocess.run([sys.executable, "-c", _CHILD], env=env, check=True,
+                                          capture_output=True, text=True).stdout)
+                for _ in range(2)]
+    cold, cached = runs
+    return {
+        "cold_first_process_s": round(cold["load"], 4),
+        "warm_generate_s": round(cold["generate_warm"], 4),
+        "disk_cache_new_process_s": round(cached["load"], 4),
+        "memory_cache_s": round(cold["memory"], 6),
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--res", type=int, default=512)
+    parser.add_argument("--spp", type=int, default=64)
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--variant", default="llvm_ad_rgb")
+    args = parser.parse_args(argv)
+    mi.set_variant(args.variant)
+    sampler.register()
+    result = {"variant": args.variant, "render": render_ratio(args.res, args.spp, args.repeats),
+              "sets": generation_times()}
+    r, s = result["render"], result["sets"]
+    print(f"render {args.res}x{args.res}, {args.spp} spp, direct, thin lens ({args.variant}):")
+    for name, ts in r["seconds"].items():
+        print(f"  {name:12s} median {statistics.median(ts):.3f} s, best {min(ts):.3f} s")
+    print(f"  elimination / independent: median of pairs {r['ratio_median_of_pairs']:.3f}, "
+          f"best {r['ratio_of_best']:.3f} (target <= 1.10)")
+    print(f"set family of 64 (union2d, ratio {sets.DEFAULT_RATIO:g}): cold "
+          f"{s['cold_first_process_s']:.3f} s, warm {s['warm_generate_s']:.3f} s, disk cache "
+          f"{s['disk_cache_new_process_s']:.4f} s, memory {s['memory_cache_s'] * 1e6:.0f} us")
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,234 @@
+"""The shared progressive sample sets served by the Mitsuba sampler, and their cache.
+
+A *set family* is everything the ``elimination`` sampler gathers from:
+
+- ``pairs``: ``(PAIR_SETS, N, 2)`` float32, ``PAIR_SETS`` independent progressive, tileable
+  Poisson disk sets in ``[0, 1)^2`` (the sampler's ``next_2d`` dimensions 0, 1, 2, ...);
+- ``singles``: ``(SINGLE_SETS, N)`` float32, independent progressive tileable 1D sets
+  (``next_1d``).
+
+Each set is ``sampler.eliminate(points, N, progressive=True, tiling=True)`` applied to
+``M = ceil(ratio * N)`` uniform random points, so every power-of-two prefix of it is itself a
+Poisson disk set (paper Sec. 5.1); of :data:`TRIES` such sets the one whose worst prefix (4, 8,
+..., N samples) has the largest rho is kept. In mode ``"joint"`` the first :data:`JOINT_PAIRS` pairs are
+not independent: they are the coordinate pairs (0, 1), (2, 3), (4, 5) of *one* progressive 6D
+elimination (without weight limiting, see :data:`JOINT_BETA`), so sample ``k`` of the three
+pairs is one 6D Poisson disk sample.
+
+A family is a deterministic function of ``(sample_count, seed, mode, ratio)``. It is generated
+once per process (in-memory cache) and stored under the user's cache directory
+(``$XDG_CACHE_HOME/sample-elimination`` or ``~/.cache/sample-elimination``), so a second process
+reuses it. A cache file is written atomically (a temporary file, then :func:`os.replace`) and
+validated on read (arrays, shapes, dtype, range and a SHA-256 checksum); a file that fails any
+check is regenerated, never trusted.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import tempfile
+import threading
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+MODES = ("union2d", "joint")
+#: Independent 2D sets: pixel, lens, light, then two per further bounce (light, BSDF) for
+#: three bounces; later ``next_2d`` dimensions reuse them with an independent scramble.
+PAIR_SETS = 8
+#: Independent 1D sets for ``next_1d`` (BSDF component choice, time, Russian roulette...).
+SINGLE_SETS = 4
+#: Leading pairs that come from one 6D set in mode ``"joint"`` (pixel, lens, light).
+JOINT_PAIRS = 3
+#: Weight limiting of the 6D set. The paper's beta = 0.65 is tuned in 2D; in 6D eq. (3)
+#: overestimates r_max, so the limit distance exceeds typical neighbour distances and the full
+#: set gets worse than random (64 from 320, mean of 40: rho 0.21 against 0.27 for random
+#: points, 0.55 with beta = 0; the prefixes 4..32 are alike, 0.57-0.60, for both).
+JOINT_BETA = 0.0
+#: Default candidate-to-sample ratio M/N (see README: per-pixel prefix rho against M/N).
+DEFAULT_RATIO = 5.0
+#: Candidates per stored set. Every pixel shares these few sets, so one poor draw would show in
+#: every pixel; keeping the best of 4 by worst prefix rho costs ~0.05 s for 64 samples. (Of 300
+#: single draws of 64 from 320, 8% have a prefix with rho < 0.60; mean worst prefix 0.626.)
+TRIES = 4
+#: Bumped whenever the content of a family for the same key changes.
+FORMAT = 2
+
+
+@dataclass(frozen=True)
+class SetFamily:
+    """The sets of one ``(sample_count, seed, mode, ratio)``; see the module docstring."""
+
+    sample_count: int
+    seed: int
+    mode: str
+    ratio: float
+    pairs: np.ndarray
+    singles: np.ndarray
+
+    @property
+    def joint_pairs(self) -> int:
+        """How many leading pairs share one 6D sample index (0 in mode ``"union2d"``)."""
+        return JOINT_PAIRS if self.mode == "joint" else 0
+
+
+def check_parameters(sample_count: int, mode: str, ratio: float) -> None:
+    """Raise ``ValueError``/``TypeError`` naming the first bad parameter."""
+    if isinstance(sample_count, bool) or not isinstance(sample_count, (int, np.integer)):
+        raise TypeError(f"sample_count must be an integer, got {type(sample_count).__name__}")
+    if sample_count <= 0 or sample_count & (sample_count - 1):
+        raise ValueError(f"sample_count must be a positive power of two, got {sample_count}")
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)}; got {mode!r}")
+    if isinstance(ratio, bool) or not isinstance(ratio, (int, float, np.floating, np.integer)):
+        raise TypeError(f"ratio must be a number, got {type(ratio).__name__}")
+    if not math.isfinite(ratio) or ratio <= 1:
+        raise ValueError(f"ratio (M/N) must be a finite number > 1, got {ratio}")
+
+
+def candidate_count(sample_count: int, ratio: float) -> int:
+    """``M = ceil(ratio * N)``, at least ``N + 1`` (elimination needs n < M)."""
+    return max(sample_count + 1, math.ceil(ratio * sample_count - 1e-9))
+
+
+def worst_prefix_rho(points: np.ndarray) -> float:
+    """The smallest rho (toroidal, Sec. 4) over the prefixes of 4, 8, ..., all of ``points``;
+    ``inf`` when there are fewer than 4."""
+    from .stats import rho
+
+    ks = [1 << k for k in range(2, len(points).bit_length()) if 1 << k <= len(points)]
+    return min((rho(points[:k].astype(np.float64), tiling=True)[0] for k in ks),
+               default=math.inf)
+
+
+def _progressive(rng: np.random.Generator, count: int, n: int, m: int, dim: int,
+                 beta: float = 0.65) -> np.ndarray:
+    """``count`` progressive tileable sets of ``n`` from ``m`` uniform points, each the best of
+    :data:`TRIES` independent ones by :func:`worst_prefix_rho` (one batched elimination)."""
+    from .elimination import eliminate
+
+    points = rng.random((count * TRIES, m, dim), dtype=np.float32)
+    order = eliminate(points, n, progressive=True, tiling=True, beta=beta)
+    candidates = np.take_along_axis(points, order[:, :, None], axis=1)
+    quality = np.array([worst_prefix_rho(c) for c in candidates]).reshape(count, TRIES)
+    best = np.arange(count) * TRIES + np.argmax(quality, axis=1)
+    return candidates[best]
+
+
+def generate(sample_count: int, *, seed: int = 0, mode: str = "union2d",
+             ratio: float = DEFAULT_RATIO) -> SetFamily:
+    """Generate a set family from scratch (no cache); deterministic in its arguments.
+
+    The random candidates are drawn as float32 in ``[0, 1)`` so the stored samples are exactly
+    the eliminated points (no rounding up to 1.0).
+    """
+    check_parameters(sample_count, mode, ratio)
+    n, m = sample_count, candidate_count(sample_count, ratio)
+    rng = np.random.default_rng(
+        [FORMAT, seed & 0xFFFFFFFF, n, MODES.index(mode), round(ratio * 1000)])
+    pairs = _progressive(rng, PAIR_SETS, n, m, 2)
+    if mode == "joint":
+        joint = _progressive(rng, 1, n, m, 2 * JOINT_PAIRS, beta=JOINT_BETA)[0]
+        pairs[:JOINT_PAIRS] = joint.reshape(n, JOINT_PAIRS, 2).transpose(1, 0, 2)
+    singles = _progressive(rng, SINGLE_SETS, n, m, 1)[..., 0]
+    return SetFamily(n, seed, mode, float(ratio), np.ascontiguousarray(pairs),
+                     np.ascontiguousarray(singles))
+
+
+def cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/sample-elimination``, else ``~/.cache/sample-elimination``."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "sample-elimination"
+
+
+def cache_path(sample_count: int, seed: int, mode: str, ratio: float) -> Path:
+    """File of one family in :func:`cache_dir` (the key and :data:`FORMAT` in its name)."""
+    return cache_dir() / (f"sets-f{FORMAT}-{mode}-n{sample_count}-r{ratio:g}-s{seed}"
+                          f"-p{PAIR_SETS}-q{SINGLE_SETS}.npz")
+
+
+def _checksum(pairs: np.ndarray, singles: np.ndarray) -> str:
+    digest = hashlib.sha256()
+    for array in (pairs, singles):
+        digest.update(str(array.shape).encode())
+        digest.update(np.ascontiguousarray(array, dtype=np.float32).tobytes())
+    return digest.hexdigest()
+
+
+def _write(path: Path, family: SetFamily) -> None:
+    """Atomic write: a temporary file in the same folder, then ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, pairs=family.pairs, singles=family.singles,
+                     checksum=np.array(_checksum(family.pairs, family.singles)))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _read(path: Path, sample_count: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The arrays of a cache file, or ``None`` if it is missing or fails any check."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            pairs, singles = data["pairs"], data["singles"]
+            checksum = str(data["checksum"])
+    except FileNotFoundError:
+        return None
+    except Exception:  # truncated zip, missing key, garbage: all mean "not trustworthy"
+        return None
+    if (pairs.dtype != np.float32 or singles.dtype != np.float32
+            or pairs.shape != (PAIR_SETS, sample_count, 2)
+            or singles.shape != (SINGLE_SETS, sample_count)):
+        return None
+    if checksum != _checksum(pairs, singles):
+        return None
+    for array in (pairs, singles):
+        if not (np.all(array >= 0) and np.all(array < 1)):
+            return None
+    return pairs, singles
+
+
+_memory: dict[tuple, SetFamily] = {}
+_lock = threading.Lock()
+
+
+def load(sample_count: int, *, seed: int = 0, mode: str = "union2d",
+         ratio: float = DEFAULT_RATIO, disk: bool = True) -> SetFamily:
+    """The family for these parameters: from memory, else the disk cache, else generated.
+
+    ``disk=False`` skips the disk cache (neither read nor written). An unwritable cache folder
+    only costs a warning: the family is still returned and kept in memory.
+    """
+    check_parameters(sample_count, mode, ratio)
+    key = (int(sample_count), int(seed), mode, float(ratio))
+    with _lock:  # scalar variants render from several threads
+        family = _memory.get(key)
+        if family is not None:
+            return family
+        path = cache_path(*key)
+        arrays = _read(path, sample_count) if disk else None
+        if arrays is not None:
+            family = SetFamily(*key, *arrays)
+        else:
+            family = generate(sample_count, seed=seed, mode=mode, ratio=ratio)
+            if disk:
+                try:
+                    _write(path, family)
+                except OSError as error:
+                    warnings.warn(f"sample set cache not written ({path}): {error}",
+                                  RuntimeWarning, stacklevel=2)
+        _memory[key] = family
+        return family
+
+
+def clear_memory_cache() -> None:
+    """Forget the in-memory families (the disk cache stays)."""
+    with _lock:
+        _memory.clear()
