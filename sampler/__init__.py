@@ -14,6 +14,7 @@ _llvm.configure()  # before anything can start Dr.Jit's LLVM backend
 
 from .elimination import eliminate  # noqa: E402
 from .weights import r_max  # noqa: E402
+from .stats import power_spectrum, rho  # noqa: E402
 
 
 def register() -> None:

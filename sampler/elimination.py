@@ -30,7 +30,13 @@ import numpy as np
 from numba import njit, prange
 
 from . import reference
-from .neighbors import neighbor_graph
+from .neighbors import (
+    grid_layout,
+    neighbor_graph,
+    parallel_chunks,
+    set_graph,
+    squared_threshold,
+)
 from .weights import (
     WeightFunction,
     d_min_default,
@@ -39,6 +45,14 @@ from .weights import (
     quantize,
     r_max,
 )
+
+
+# Rounds with fewer active samples run serially (a parallel launch costs more than they do).
+_PARALLEL_MIN = 32768
+# Many small sets: one thread per set, its whole elimination in cache (s <= 2**16: see
+# _eliminate_sets).
+_PER_SET_MIN_SETS = 4
+_PER_SET_MAX_SIZE = 1 << 16
 
 
 def eliminate(
@@ -156,31 +170,48 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
     x = coords.reshape(k_sets * s, dim)
     if not tiling:  # the grid only needs a box holding the samples
         lo, extent = x.min(axis=0), np.ptp(x, axis=0)
+    if weight is None and k_sets >= _PER_SET_MIN_SETS and s <= _PER_SET_MAX_SIZE:
+        axes, ncell = grid_layout(extent, d_max, s)
+        return _eliminate_sets(x, s, s - target, extent, tiling, d_max, squared_threshold(d_max),
+                               d_min, alpha, np.full(k_sets, quantization_scale(1.0)), lo,
+                               ncell, axes)
     if weight is None:
-        indptr, nbr, q = neighbor_graph(
+        perm, indptr, nbr, q, _ = neighbor_graph(
             x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
-            scale_of_degree=lambda max_degree: quantization_scale(max_degree, 1.0))
+            scale=np.full(k_sets, quantization_scale(1.0)))  # the default weight's bound
+        q_transposed = q  # the default weight is symmetric
     else:
-        indptr, nbr, values = neighbor_graph(x, s, lo, extent, tiling, d_max, default=False)
+        perm, indptr, nbr, _, dist = neighbor_graph(x, s, lo, extent, tiling, d_max,
+                                                    default=False)
         rows = np.repeat(np.arange(k_sets * s), np.diff(indptr))
-        flat_ids = ids.ravel()
-        w = pair_weights(weight, values.view(np.float64), flat_ids[rows], flat_ids[nbr], d_max)
+        flat_ids = ids.ravel()[perm]
+        w = pair_weights(weight, dist, flat_ids[rows], flat_ids[nbr], d_max)
         if np.any(w < 0):
             return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling,
                                              lo, extent, weight)
-        set_of_pair = rows // s
+        set_of_pair = perm[rows] // s
         max_abs = np.zeros(k_sets)
         np.maximum.at(max_abs, set_of_pair, np.abs(w))
-        max_degree = np.diff(indptr).reshape(k_sets, s).max(axis=1)
-        q = quantize(w, quantization_scale(max_degree, max_abs)[set_of_pair])
-        del rows, set_of_pair, w, values
-    removed, key = _rounds(indptr, nbr, q, s, s - target)
-    return _sequential_order(removed, key, k_sets, s, s - target)
+        q = quantize(w, quantization_scale(max_abs)[set_of_pair])
+        del set_of_pair, w, dist
+        q_transposed = q[_reverse_edges(indptr, nbr)]
+    key = np.empty(k_sets * s, np.int64)
+    key[perm] = _rounds(indptr, nbr, q, q_transposed, perm, s, s - target, parallel_chunks())
+    return _sequential_order(key, k_sets, s, s - target)
 
 
-def _sequential_order(removed, key, k_sets, s, count):
-    """The ``count`` largest removal keys per set, in decreasing key order, and the rest."""
-    idx = np.flatnonzero(removed)
+def _reverse_edges(indptr, nbr):
+    """For every edge r -> c of a symmetric CSR graph, the position of the edge c -> r."""
+    rows = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+    forward = rows * len(indptr) + nbr
+    order = np.argsort(forward, kind="stable")
+    return order[np.searchsorted(forward[order], nbr.astype(np.int64) * len(indptr) + rows)]
+
+
+def _sequential_order(key, k_sets, s, count):
+    """Per set, the ``count`` largest removal keys (key >= 0) in decreasing key order (ties:
+    lower index first), as local positions, and the other positions, ascending."""
+    idx = np.flatnonzero(key >= 0)
     set_id = idx // s
     order = idx[np.lexsort((idx, -key[idx], set_id))]
     start = np.zeros(k_sets, np.int64)
@@ -195,98 +226,137 @@ def _sequential_order(removed, key, k_sets, s, count):
 
 @njit(cache=True, inline="always")
 def _beats(wa, a, wb, b):
+    """Key (wa, -a) > key (wb, -b): larger weight, then lower index."""
     return wa > wb or (wa == wb and a < b)
 
 
+@njit(cache=True)
+def _local_maxima_range(a0, a1, active, indptr, nbr, w, rank, blocker, top):
+    """top[a] for a in a0..a1-1: does active sample a beat all its live neighbours?
+
+    Dead samples have w = -1 and so never beat a live one. ``blocker[p]`` remembers the
+    neighbour that last beat p: it usually still does, which makes the test O(1).
+    """
+    for a in range(a0, a1):
+        p = active[a]
+        wp, rp = w[p], rank[p]
+        b = blocker[p]
+        if b >= 0 and _beats(w[b], rank[b], wp, rp):
+            top[a] = False
+            continue
+        best = True
+        for e in range(indptr[p], indptr[p + 1]):
+            j = nbr[e]
+            if _beats(w[j], rank[j], wp, rp):
+                blocker[p] = j
+                best = False
+                break
+        top[a] = best
+
+
 @njit(cache=True, parallel=True)
-def _row_sums(indptr, q):
+def _local_maxima_parallel(active, indptr, nbr, w, rank, blocker, top, chunks):
+    n = active.shape[0]
+    for k in prange(chunks):
+        _local_maxima_range(k * n // chunks, (k + 1) * n // chunks, active, indptr, nbr, w, rank,
+                            blocker, top)
+
+
+@njit(cache=True)
+def _rounds(indptr, nbr, q, q_transposed, rank, set_size, count, chunks):
+    """Rounds of local-maximum removal until each set has ``count`` keys above its live max.
+
+    Row r of the graph is sample ``rank[r]`` (its index: ties and its set); ``q[e]`` for the
+    edge r -> nbr[e] is what nbr[e] contributes to r, ``q_transposed[e]`` what r contributes to
+    nbr[e]. Rounds with many active samples run in ``chunks`` parallel chunks (0: always
+    serial). Returns, per row, the removal key (the weight when removed), -1 if not removed.
+    """
     n = indptr.shape[0] - 1
-    w = np.empty(n, np.int64)
-    for p in prange(n):
+    k_sets = n // set_size
+    w = np.empty(n, np.int64)  # live keys; -1 once removed
+    for p in range(n):
         acc = 0
         for e in range(indptr[p], indptr[p + 1]):
             acc += q[e]
         w[p] = acc
-    return w
-
-
-@njit(cache=True, parallel=True)
-def _local_maxima(active, indptr, nbr, w, alive):
-    """Mask of the active samples whose key beats the keys of all their live neighbours."""
-    top = np.zeros(active.shape[0], np.bool_)
-    for a in prange(active.shape[0]):
-        p = active[a]
-        best = True
-        for e in range(indptr[p], indptr[p + 1]):
-            j = nbr[e]
-            if alive[j] and _beats(w[j], j, w[p], p):
-                best = False
-                break
-        top[a] = best
-    return top
-
-
-@njit(cache=True, parallel=True)
-def _pull(active, indptr, nbr, q, w, alive, hit):
-    """Every live sample subtracts the contributions of its neighbours removed this round."""
-    for a in prange(active.shape[0]):
-        p = active[a]
-        if alive[p]:
-            acc = 0
-            for e in range(indptr[p], indptr[p + 1]):
-                if hit[nbr[e]]:
-                    acc += q[e]
-            w[p] -= acc
-
-
-@njit(cache=True)
-def _rounds(indptr, nbr, q, set_size, count):
-    """Rounds of local-maximum removal until each set has ``count`` keys above its live max.
-
-    Returns the removed mask and the weights (the removal key for removed samples).
-    """
-    n = indptr.shape[0] - 1
-    k_sets = n // set_size
-    w = _row_sums(indptr, q)
-    alive = np.ones(n, np.bool_)
-    hit = np.zeros(n, np.bool_)  # removed in the current round
-    removed = np.zeros(n, np.bool_)
-    counted = np.zeros(k_sets, np.int64)  # removed with a key above the live maximum
+    removal = np.full(n, -1, np.int64)
+    blocker = np.full(n, -1, np.int64)
+    counted = np.zeros(k_sets, np.int64)  # removed with a key above the set's live maximum
+    done = np.zeros(k_sets, np.bool_)
     pending = np.empty(0, np.int64)  # removed, key not (yet) above the live maximum
-    active = np.arange(n)  # live samples of the sets not finished
+    active = np.arange(n)  # live samples of the sets not done
+    top = np.empty(n, np.bool_)
+    lw = np.empty(k_sets, np.int64)
+    li = np.empty(k_sets, np.int64)
     while active.shape[0] > 0:
-        fresh = active[_local_maxima(active, indptr, nbr, w, alive)]
+        size = active.shape[0]
+        # Parallel loops cost a launch (much more on a busy machine): only for big rounds.
+        if chunks > 0 and size >= _PARALLEL_MIN:
+            _local_maxima_parallel(active, indptr, nbr, w, rank, blocker, top, chunks)
+        else:
+            _local_maxima_range(0, size, active, indptr, nbr, w, rank, blocker, top)
+        fresh = active[top[:size]]
+        # Each set's largest live key is a local maximum, so it is among the fresh ones.
+        lw[:] = -1
+        li[:] = n
         for p in fresh:
-            alive[p] = False
-            hit[p] = True
-            removed[p] = True
-        _pull(active, indptr, nbr, q, w, alive, hit)
-        for p in fresh:
-            hit[p] = False
-        # The largest live key of each set (lw = -1: none left; weights are >= 0).
-        lw = np.full(k_sets, -1, np.int64)
-        li = np.full(k_sets, n, np.int64)
-        for p in active:
-            if alive[p]:
-                k = p // set_size
-                if _beats(w[p], p, lw[k], li[k]):
-                    lw[k] = w[p]
-                    li[k] = p
-        candidates = np.concatenate((pending, fresh))
-        keep = np.ones(candidates.shape[0], np.bool_)
-        for c in range(candidates.shape[0]):
-            p = candidates[c]
-            k = p // set_size
-            if _beats(w[p], p, lw[k], li[k]):
+            k = rank[p] // set_size
+            if _beats(w[p], rank[p], lw[k], li[k]):
+                lw[k] = w[p]
+                li[k] = rank[p]
+        keep = np.ones(pending.shape[0], np.bool_)
+        for c in range(pending.shape[0]):
+            p = pending[c]
+            k = rank[p] // set_size
+            if _beats(removal[p], rank[p], lw[k], li[k]):
                 counted[k] += 1
                 keep[c] = False
-        pending = candidates[keep]
-        still = np.empty(active.shape[0], np.bool_)
-        for a in range(active.shape[0]):
+                if counted[k] >= count:
+                    done[k] = True
+        pending = pending[keep]
+        for c in range(fresh.shape[0]):
+            top[c] = not done[rank[fresh[c]] // set_size]
+        fresh = fresh[top[: fresh.shape[0]]]
+        for p in fresh:
+            removal[p] = w[p]
+            w[p] = -1
+        # Push the removed samples' contributions: local maxima are pairwise non-adjacent,
+        # and integer sums do not depend on the order.
+        for p in fresh:
+            for e in range(indptr[p], indptr[p + 1]):
+                i = nbr[e]
+                if w[i] >= 0:
+                    w[i] -= q_transposed[e]
+        pending = np.concatenate((pending, fresh))
+        for a in range(size):
             p = active[a]
-            still[a] = alive[p] and counted[p // set_size] < count
-        active = active[still]
-    return removed, w
+            top[a] = w[p] >= 0 and not done[rank[p] // set_size]
+        active = active[top[:size]]
+    return removal
+
+
+@njit(cache=True, parallel=True)
+def _eliminate_sets(x, set_size, count, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo,
+                    ncell, axes):
+    """Each of the K sets of x (K * s, D) on its own thread, all in cache: graph, rounds and
+    order. Default weights only. Returns eliminated (K, count) in order, survivors (K, s-count)."""
+    k_sets = x.shape[0] // set_size
+    eliminated = np.empty((k_sets, count), np.int64)
+    survivors = np.empty((k_sets, set_size - count), np.int64)
+    for k in prange(k_sets):
+        perm, indptr, nbr, q = set_graph(x[k * set_size:(k + 1) * set_size], extent, tiling,
+                                         d_max, d2_max, d_min, alpha, scale[k], lo, ncell, axes)
+        key = _rounds(indptr, nbr, q, q, perm, set_size, count, 0)
+        # Sort by (key desc, index asc) via one int64: key * s + (s - 1 - index); keys are
+        # below 2**30 * s, so s <= 2**16 keeps it below 2**62.
+        composite = np.empty(set_size, np.int64)
+        for r in range(set_size):
+            composite[perm[r]] = (key[r] * set_size + set_size - 1 - perm[r]) if key[r] >= 0 \
+                else -1
+        order = np.argsort(-composite)
+        eliminated[k] = order[:count]
+        survivors[k] = np.sort(order[count:])
+    return eliminated, survivors
 
 
 def _check_points(points):

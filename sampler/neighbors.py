@@ -1,27 +1,29 @@
 """Fixed-radius neighbour graphs for sample elimination (numba).
 
 :func:`neighbor_graph` finds every ordered pair (i, j), i != j, of samples of the same set whose
-distance is at most ``d_max`` and returns it in CSR form (row i lists the j that contribute to
-i). Distances are Euclidean, toroidal (minimum image in the bounds box) when tiling, and are
-evaluated as ``sqrt(sum_a t_a**2)`` with ``t_a = |x_a - y_a|`` (``min(t_a, L_a - t_a)`` when
-tiling) summed in axis order, so any implementation using that formula gets the same floats.
+distance is at most ``d_max``. Distances are Euclidean, toroidal (minimum image in the bounds
+box) when tiling, evaluated as ``sqrt(sum_a t_a**2)`` with ``t_a = |x_a - y_a|`` (tiling:
+``min(t_a, L_a - t_a)``) summed in axis order, so every implementation of that formula gets the
+same floats (:mod:`sampler.reference` does).
 
 Two strategies:
 
 - a uniform grid (cells of side >= d_max, counting sort, 3**G stencil) over the G axes that
-  have at least 4 cells: optimal in 2D and 3D;
-- when no axis has 4 cells (high dimensions or few samples: d_max is a large fraction of the
-  box), a sweep along the first axis: sort each set by x_0 and test only pairs whose x_0 differ
-  by at most d_max (circularly when tiling).
+  have at least 4 cells: the right tool in 2D and 3D;
+- when no axis has 4 cells (high dimensions, or few samples so that d_max is a large part of
+  the box), a sweep along the first axis: sort each set by x_0 and test only pairs whose x_0
+  differ by at most d_max (circularly when tiling).
 
-Several sets (``points`` of shape (K * s, D), set k in rows k*s ... k*s + s - 1) share one
-graph; samples of different sets are never neighbours.
+Several sets (rows k*s ... k*s + s - 1 of ``points`` form set k) share one graph; samples of
+different sets are never neighbours. The graph's rows are the samples in a spatially coherent
+order (by cell, or by x_0), which keeps the elimination rounds' memory accesses local.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -30,32 +32,45 @@ from .weights import default_weight_scalar
 # Cells are made this much wider than d_max, so rounding in the cell computation can never
 # put two samples within d_max into non-adjacent cells.
 _CELL_SLACK = 1.0 + 1e-9
-_MIN_GRID_CELLS = 4  # 3 cells per axis and a 3-cell stencil prune nothing
+_MIN_GRID_CELLS = 4  # with 3 cells per axis a 3-cell stencil prunes nothing
+_CELLS_PER_SAMPLE = 2  # more cells than this only costs empty-cell visits
 
 
 @njit(cache=True, inline="always")
-def _distance(x, a, b, extent, tiling):
+def _distance2(x, a, b, extent, tiling):
+    """Squared distance; the distance is its sqrt."""
     acc = 0.0
     for ax in range(x.shape[1]):
         t = abs(x[a, ax] - x[b, ax])
         if tiling:
             t = min(t, extent[ax] - t)
         acc += t * t
-    return math.sqrt(acc)
+    return acc
+
+
+def squared_threshold(d_max: float) -> float:
+    """The largest float T with sqrt(T) <= d_max: ``acc <= T`` iff ``sqrt(acc) <= d_max``
+    (sqrt is monotone and correctly rounded), so the test needs no sqrt."""
+    t = d_max * d_max
+    while math.sqrt(t) > d_max:
+        t = math.nextafter(t, 0.0)
+    while math.sqrt(math.nextafter(t, math.inf)) <= d_max:
+        t = math.nextafter(t, math.inf)
+    return t
 
 
 @njit(cache=True, inline="always")
-def _store(p, q, d, pos, nbr, val_i, val_f, default, d_max, d_min, alpha, scale):
+def _store(pos, q, d, nbr, quantized, dist, default, d_max, d_min, alpha, scale):
     nbr[pos] = q
     if default:
-        val_i[pos] = np.int64(np.rint(default_weight_scalar(d, d_max, d_min, alpha) * scale))
+        quantized[pos] = np.int32(np.rint(default_weight_scalar(d, d_max, d_min, alpha) * scale))
     else:
-        val_f[pos] = d
+        dist[pos] = d
 
 
 @njit(cache=True)
-def _grid_cells(x, set_size, lo, width, ncell, axes):
-    """Cell of every sample (set-major) and the samples sorted by cell (counting sort)."""
+def _grid_sort(x, set_size, lo, width, ncell, axes):
+    """Counting sort of the samples by (set, cell): cell start offsets and the sorted order."""
     n = x.shape[0]
     per_set = 1
     for g in range(axes.shape[0]):
@@ -79,64 +94,82 @@ def _grid_cells(x, set_size, lo, width, ncell, axes):
     for p in range(n):
         order[fill[cell[p]]] = p
         fill[cell[p]] += 1
-    return cell, start, order
+    return start, order
 
 
-@njit(cache=True, parallel=True)
-def _grid_pass(x, set_size, extent, tiling, d_max, lo, width, ncell, axes, stencil, start,
-               order, counts, indptr, nbr, val_i, val_f, default, d_min, alpha, scale, fill):
-    """Count (fill=False) or store (fill=True) each sample's neighbours via the grid."""
-    n = x.shape[0]
-    ng = axes.shape[0]
+@njit(cache=True)
+def _grid_cells_range(c0, c1, xs, extent, tiling, d2_max, ncell, start, counts, indptr, nbr,
+                      quantized, dist, default, d_max, d_min, alpha, scale, fill):
+    """Count (fill=False) or store (fill=True) the neighbours of the samples in cells c0..c1-1
+    (xs sorted by cell, ``start`` the cells' offsets)."""
+    ng = ncell.shape[0]
     per_set = 1
     for g in range(ng):
         per_set *= ncell[g]
-    for p in prange(n):
-        own = np.empty(ng, np.int64)
-        for g in range(ng):
-            k = int((x[p, axes[g]] - lo[g]) / width[g])
-            own[g] = min(max(k, 0), ncell[g] - 1)
-        base = (p // set_size) * per_set
-        set_id = p // set_size
-        cnt = 0
-        pos = indptr[p] if fill else 0
-        for s in range(stencil.shape[0]):
-            c = 0
-            inside = True
+    n_stencil = 3**ng
+    cells = np.empty(n_stencil, np.int64)
+    for c in range(c0, c1):
+        if start[c] == start[c + 1]:
+            continue
+        base = (c // per_set) * per_set
+        # The stencil's cells (-1 where it leaves an untiled box), decoded once per cell.
+        for s in range(n_stencil):
+            nc = 0
+            rest = c - base
+            code = s
+            stride = per_set
             for g in range(ng):
-                k = own[g] + stencil[s, g]
+                stride //= ncell[g]
+                k = rest // stride + code % 3 - 1
+                rest %= stride
+                code //= 3
                 if tiling:
                     k = (k + ncell[g]) % ncell[g]
                 elif k < 0 or k >= ncell[g]:
-                    inside = False
+                    nc = -1
                     break
-                c = c * ncell[g] + k
-            if not inside:
-                continue
-            for t in range(start[base + c], start[base + c + 1]):
-                q = order[t]
-                if q == p:
+                nc = nc * ncell[g] + k
+            cells[s] = nc if nc < 0 else base + nc
+        for p in range(start[c], start[c + 1]):
+            pos = indptr[p] if fill else 0
+            cnt = 0
+            for s in range(n_stencil):
+                if cells[s] < 0:
                     continue
-                d = _distance(x, p, q, extent, tiling)
-                if d <= d_max:
-                    if fill:
-                        _store(p, q, d, pos, nbr, val_i, val_f, default, d_max, d_min, alpha,
-                               scale[set_id])
-                        pos += 1
-                    cnt += 1
-        if not fill:
-            counts[p] = cnt
+                for q in range(start[cells[s]], start[cells[s] + 1]):
+                    if q != p and _distance2(xs, p, q, extent, tiling) <= d2_max:
+                        if fill:
+                            d = math.sqrt(_distance2(xs, p, q, extent, tiling))
+                            _store(pos, q, d, nbr, quantized, dist, default, d_max, d_min,
+                                   alpha, scale[c // per_set])
+                            pos += 1
+                        cnt += 1
+            if not fill:
+                counts[p] = cnt
 
 
 @njit(cache=True, parallel=True)
-def _sweep_half(key0, xs, set_size, extent, tiling, d_max, counts, indptr, nbr, dist, fill):
-    """Pairs (p, q), q after p along x_0 (circularly when tiling); samples sorted by key0."""
-    n = xs.shape[0]
+def _grid_pass(xs, extent, tiling, d2_max, ncell, start, counts, indptr, nbr, quantized, dist,
+               default, d_max, d_min, alpha, scale, fill, chunks):
+    """:func:`_grid_cells_range` over all cells, in ``chunks`` parallel chunks."""
+    n_cells = start.shape[0] - 1
+    chunks = min(n_cells, chunks)
+    for k in prange(chunks):
+        _grid_cells_range(k * n_cells // chunks, (k + 1) * n_cells // chunks, xs, extent,
+                          tiling, d2_max, ncell, start, counts, indptr, nbr, quantized, dist,
+                          default, d_max, d_min, alpha, scale, fill)
+
+
+@njit(cache=True)
+def _sweep_range(p0, p1, key0, xs, set_size, extent, tiling, d2_max, d_max, counts, indptr,
+                 nbr, dist, fill):
+    """Pairs (p, q), q after p along x_0 (circularly when tiling), for p in p0..p1-1; the
+    samples are sorted by key0 within each set."""
     span0 = extent[0]
     # With 2 d_max >= L_0 the circular x_0 window covers the whole set: then visit each pair
     # once, from its first sample in sorted order.
     whole = tiling and 2.0 * d_max * _CELL_SLACK >= span0
-    for p in prange(n):
+    for p in range(p0, p1):
         last = (p // set_size + 1) * set_size
         cnt = 0
         pos = indptr[p] if fill else 0
@@ -151,55 +184,69 @@ def _sweep_half(key0, xs, set_size, extent, tiling, d_max, counts, indptr, nbr, 
                 gap = key0[q] - key0[p] + (span0 if wrapped else 0.0)
                 if gap > d_max * _CELL_SLACK:
                     break
-            d = _distance(xs, p, q, extent, tiling)
-            if d <= d_max:
+            d2 = _distance2(xs, p, q, extent, tiling)
+            if d2 <= d2_max:
                 if fill:
                     nbr[pos] = q
-                    dist[pos] = d
+                    dist[pos] = math.sqrt(d2)
                     pos += 1
                 cnt += 1
         if not fill:
             counts[p] = cnt
 
 
+@njit(cache=True, parallel=True)
+def _sweep_half(key0, xs, set_size, extent, tiling, d2_max, d_max, counts, indptr, nbr, dist,
+                fill, chunks):
+    """:func:`_sweep_range` over all samples, in ``chunks`` parallel chunks."""
+    n = xs.shape[0]
+    chunks = min(n, chunks)
+    for k in prange(chunks):
+        _sweep_range(k * n // chunks, (k + 1) * n // chunks, key0, xs, set_size, extent, tiling,
+                     d2_max, d_max, counts, indptr, nbr, dist, fill)
+
+
 @njit(cache=True)
-def _full_degrees(n, half_ptr, half_nbr, perm):
+def _symmetrize(set_size, half_ptr, half_nbr, half_dist, default, d_max, d_min, alpha, scale):
+    """Full CSR (both directions) from the forward half-pair lists."""
+    n = half_ptr.shape[0] - 1
     deg = np.zeros(n, np.int64)
     for p in range(n):
-        deg[perm[p]] += half_ptr[p + 1] - half_ptr[p]
+        deg[p] += half_ptr[p + 1] - half_ptr[p]
         for t in range(half_ptr[p], half_ptr[p + 1]):
-            deg[perm[half_nbr[t]]] += 1
-    return deg
-
-
-@njit(cache=True)
-def _symmetrize(indptr, set_size, half_ptr, half_nbr, half_dist, perm, nbr, val_i, val_f,
-                default, d_max, d_min, alpha, scale):
-    """Full CSR (both directions, original order) from the forward half-pair lists."""
-    n = indptr.shape[0] - 1
+            deg[half_nbr[t]] += 1
+    indptr = np.zeros(n + 1, np.int64)
+    for p in range(n):
+        indptr[p + 1] = indptr[p] + deg[p]
+    nbr = np.empty(indptr[n], np.int32)
+    quantized = np.empty(indptr[n] if default else 0, np.int32)
+    dist = np.empty(0 if default else indptr[n], np.float64)
     pos = indptr[:-1].copy()
     for p in range(n):
-        a = perm[p]
         for t in range(half_ptr[p], half_ptr[p + 1]):
-            b = perm[half_nbr[t]]
-            d = half_dist[t]
-            _store(a, b, d, pos[a], nbr, val_i, val_f, default, d_max, d_min, alpha,
-                   scale[a // set_size])
-            pos[a] += 1
-            _store(b, a, d, pos[b], nbr, val_i, val_f, default, d_max, d_min, alpha,
-                   scale[b // set_size])
-            pos[b] += 1
+            q = half_nbr[t]
+            sc = scale[p // set_size]
+            _store(pos[p], q, half_dist[t], nbr, quantized, dist, default, d_max, d_min, alpha,
+                   sc)
+            pos[p] += 1
+            _store(pos[q], p, half_dist[t], nbr, quantized, dist, default, d_max, d_min, alpha,
+                   sc)
+            pos[q] += 1
+    return indptr, nbr, quantized, dist
 
 
-def grid_layout(extent: np.ndarray, d_max: float, set_size: int, tiling: bool):
-    """Axes to grid and their cell counts: only axes with >= 4 cells, total cells <= 4 per sample."""
+def parallel_chunks() -> int:
+    """Work items per parallel loop: enough to balance the threads, few enough to be cheap."""
+    return 64 * numba.get_num_threads()
+
+
+def grid_layout(extent: np.ndarray, d_max: float, set_size: int):
+    """Axes to grid and their cell counts: axes with >= 4 cells of side >= d_max, at most
+    about two cells per sample."""
     ncell = np.floor(extent / (d_max * _CELL_SLACK)).astype(np.int64)
     axes, counts, total = [], [], 1
     for ax in np.argsort(-ncell, kind="stable"):
-        c = int(ncell[ax])
-        if c < _MIN_GRID_CELLS:
-            break
-        c = min(c, max(_MIN_GRID_CELLS, (4 * set_size) // total))
+        c = min(int(ncell[ax]), (_CELLS_PER_SAMPLE * set_size) // total)
         if c < _MIN_GRID_CELLS:
             break
         axes.append(int(ax))
@@ -210,66 +257,99 @@ def grid_layout(extent: np.ndarray, d_max: float, set_size: int, tiling: bool):
 
 def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.ndarray,
                    tiling: bool, d_max: float, *, default: bool, d_min: float = 0.0,
-                   alpha: float = 1.0, scale_of_degree=None):
-    """CSR graph of all pairs within ``d_max`` (same set only).
+                   alpha: float = 1.0, scale: np.ndarray | None = None):
+    """CSR graph of all ordered pairs within ``d_max`` (same set only).
 
-    Returns ``(indptr, nbr, values)``; ``values`` (int64, one per pair) holds the quantized
-    default weight ``rint(w_ij * scale)`` when ``default`` (``scale_of_degree(max_degree_per_set)``
-    gives the per-set scale), else the float64 distance bit pattern (use ``values.view(float)``).
-    ``lo``/``extent`` describe the box (the tiling period, or a box holding all samples).
+    ``lo``/``extent``: the box (the tiling period, or any box holding the samples).
+    Returns ``(perm, indptr, nbr, quantized, dist)``: row r of the graph is sample ``perm[r]``
+    (``perm`` keeps the sets in order), ``nbr`` holds row numbers (int32). With ``default``,
+    ``quantized`` (int32) holds ``rint(w_ij * scale[set])`` of the default weight and ``dist`` is
+    empty; otherwise ``dist`` holds the distances and ``quantized`` is empty.
     """
     x = np.ascontiguousarray(points, dtype=np.float64)
     n = x.shape[0]
-    if scale_of_degree is None:
-        scale_of_degree = _unit_scale
-    axes, ncell = grid_layout(extent, d_max, set_size, tiling)
+    n_sets = n // set_size
+    if scale is None:
+        scale = np.ones(n_sets)
+    axes, ncell = grid_layout(extent, d_max, set_size)
     if axes.size:
         width = extent[axes] / ncell
-        _, start, order = _grid_cells(x, set_size, lo[axes], width, ncell, axes)
-        stencil = np.stack(np.meshgrid(*([np.arange(-1, 2)] * axes.size), indexing="ij"),
-                           -1).reshape(-1, axes.size).astype(np.int64)
+        start, perm = _grid_sort(x, set_size, lo[axes], width, ncell, axes)
+        xs = x[perm]
         counts = np.empty(n, np.int64)
-        dummy_i = np.empty(0, np.int64)
-        args = (x, set_size, extent, tiling, d_max, lo[axes], width, ncell, axes, stencil,
-                start, order)
-        _grid_pass(*args, counts, dummy_i, dummy_i, dummy_i, dummy_i.view(np.float64), default,
-                   d_min, alpha, np.ones(n // set_size), False)
+        empty_i, empty_f = np.empty(0, np.int32), np.empty(0, np.float64)
+        args = (xs, extent, tiling, squared_threshold(d_max), ncell, start)
+        _grid_pass(*args, counts, counts, empty_i, empty_i, empty_f, default, d_max, d_min,
+                   alpha, scale, False, parallel_chunks())
         indptr = np.zeros(n + 1, np.int64)
         np.cumsum(counts, out=indptr[1:])
-        maxdeg = counts.reshape(-1, set_size).max(axis=1)
-        scale = np.asarray(scale_of_degree(maxdeg), np.float64)
-        nbr = np.empty(indptr[-1], np.int64)
-        values = np.empty(indptr[-1], np.int64)
-        _grid_pass(*args, counts, indptr, nbr, values, values.view(np.float64), default, d_min,
-                   alpha, scale, True)
-        return indptr, nbr, values
-    # Sweep: sort every set by x_0 relative to lo (in [0, L_0] when tiling); distances are
-    # computed from the original coordinates, the shifted ones only bound the window.
-    key = (x[:, 0] - lo[0]).reshape(-1, set_size)
+        del counts
+        nbr = np.empty(indptr[-1], np.int32)
+        quantized = np.empty(indptr[-1] if default else 0, np.int32)
+        dist = np.empty(0 if default else indptr[-1], np.float64)
+        _grid_pass(*args, indptr, indptr, nbr, quantized, dist, default, d_max, d_min, alpha,
+                   scale, True, parallel_chunks())
+        return perm, indptr, nbr, quantized, dist
+    # Sweep: sort every set by x_0 relative to lo (in [0, L_0] when tiling); distances come
+    # from the original coordinates, the shifted ones only bound the window.
+    key = (x[:, 0] - lo[0]).reshape(n_sets, set_size)
     local = np.argsort(key, axis=1, kind="stable")
-    perm = (local + (np.arange(n // set_size) * set_size)[:, None]).ravel()
+    perm = (local + (np.arange(n_sets) * set_size)[:, None]).ravel()
     key0 = key.ravel()[perm]
     xs = x[perm]
     counts = np.empty(n, np.int64)
-    empty = np.empty(0, np.int64)
-    _sweep_half(key0, xs, set_size, extent, tiling, d_max, counts, empty, empty,
-                empty.view(np.float64), False)
+    empty_i, empty_f = np.empty(0, np.int64), np.empty(0, np.float64)
+    d2_max = squared_threshold(d_max)
+    _sweep_half(key0, xs, set_size, extent, tiling, d2_max, d_max, counts, counts, empty_i,
+                empty_f, False, parallel_chunks())
     half_ptr = np.zeros(n + 1, np.int64)
     np.cumsum(counts, out=half_ptr[1:])
     half_nbr = np.empty(half_ptr[-1], np.int64)
     half_dist = np.empty(half_ptr[-1], np.float64)
-    _sweep_half(key0, xs, set_size, extent, tiling, d_max, counts, half_ptr, half_nbr,
-                half_dist, True)
-    deg = _full_degrees(n, half_ptr, half_nbr, perm)
-    indptr = np.zeros(n + 1, np.int64)
-    np.cumsum(deg, out=indptr[1:])
-    scale = np.asarray(scale_of_degree(deg.reshape(-1, set_size).max(axis=1)), np.float64)
-    nbr = np.empty(indptr[-1], np.int64)
-    values = np.empty(indptr[-1], np.int64)
-    _symmetrize(indptr, set_size, half_ptr, half_nbr, half_dist, perm, nbr, values,
-                values.view(np.float64), default, d_max, d_min, alpha, scale)
-    return indptr, nbr, values
+    _sweep_half(key0, xs, set_size, extent, tiling, d2_max, d_max, counts, half_ptr, half_nbr,
+                half_dist, True, parallel_chunks())
+    indptr, nbr, quantized, dist = _symmetrize(set_size, half_ptr, half_nbr, half_dist,
+                                               default, d_max, d_min, alpha, scale)
+    return perm, indptr, nbr, quantized, dist
 
 
-def _unit_scale(maxdeg):
-    return np.ones(len(maxdeg))
+@njit(cache=True)
+def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell, axes):
+    """The graph of one (s, D) set, serially, with quantized default weights (``scale``):
+    ``(perm, indptr, nbr, quantized)`` as from :func:`neighbor_graph`. ``ncell``/``axes``
+    come from :func:`grid_layout` (no axes: the sweep)."""
+    s = x.shape[0]
+    scales = np.full(1, scale)
+    counts = np.empty(s, np.int64)
+    empty_i = np.empty(0, np.int32)
+    empty_f = np.empty(0, np.float64)
+    if axes.shape[0] > 0:
+        width = extent[axes] / ncell
+        start, perm = _grid_sort(x, s, lo[axes], width, ncell, axes)
+        xs = x[perm]
+        n_cells = start.shape[0] - 1
+        _grid_cells_range(0, n_cells, xs, extent, tiling, d2_max, ncell, start, counts, counts,
+                          empty_i, empty_i, empty_f, True, d_max, d_min, alpha, scales, False)
+        indptr = np.zeros(s + 1, np.int64)
+        indptr[1:] = np.cumsum(counts)
+        nbr = np.empty(indptr[s], np.int32)
+        quantized = np.empty(indptr[s], np.int32)
+        _grid_cells_range(0, n_cells, xs, extent, tiling, d2_max, ncell, start, counts, indptr,
+                          nbr, quantized, empty_f, True, d_max, d_min, alpha, scales, True)
+        return perm, indptr, nbr, quantized
+    key = x[:, 0] - lo[0]
+    perm = np.argsort(key, kind="mergesort")
+    key0 = key[perm]
+    xs = x[perm]
+    empty_l = np.empty(0, np.int64)
+    _sweep_range(0, s, key0, xs, s, extent, tiling, d2_max, d_max, counts, counts, empty_l,
+                 empty_f, False)
+    half_ptr = np.zeros(s + 1, np.int64)
+    half_ptr[1:] = np.cumsum(counts)
+    half_nbr = np.empty(half_ptr[s], np.int64)
+    half_dist = np.empty(half_ptr[s], np.float64)
+    _sweep_range(0, s, key0, xs, s, extent, tiling, d2_max, d_max, counts, half_ptr, half_nbr,
+                 half_dist, True)
+    indptr, nbr, quantized, _ = _symmetrize(s, half_ptr, half_nbr, half_dist, True, d_max, d_min,
+                                            alpha, scales)
+    return perm, indptr, nbr, quantized

@@ -72,13 +72,12 @@ def _figure2(x, ids, count, d_max, d_min, alpha, tiling, lo, extent, weight):
     rows = np.concatenate([i, j])  # receives
     cols = np.concatenate([j, i])  # contributes
     dd = np.concatenate([d, d])
-    max_degree = np.bincount(rows, minlength=len(x)).max(initial=0)
     if weight is None:
         w = default_weight(dd, d_max, d_min, alpha)
-        scale = quantization_scale(max_degree, 1.0)
+        scale = quantization_scale(1.0)  # the default weight's bound
     else:
         w = pair_weights(weight, dd, ids[rows], ids[cols], d_max)
-        scale = quantization_scale(max_degree, np.abs(w).max(initial=0.0))
+        scale = quantization_scale(np.abs(w).max(initial=0.0))
     q = quantize(w, scale)
 
     around = [[] for _ in range(len(x))]  # around[j]: (i, w_ij) for the i that j contributes to

@@ -7,7 +7,7 @@
   where ``d_max = 2 r_max`` and ``d_min = 2 r_min``.
 - :func:`d_min_default`: ``2 r_min`` of eq. (5), ``r_min = r_max (1 - (n/M)**gamma) beta``.
 - :func:`pair_weights` evaluates a user weight callable (the *weight protocol*) and checks it.
-- :func:`quantize` turns pair weights into exact fixed-point integers.
+- :func:`quantize` turns pair weights into fixed-point integers, summed exactly.
 
 Why fixed point: the elimination order depends on comparisons of summed weights. Summing
 floats in a different order (a parallel or a sequential implementation) changes the last bits
@@ -26,8 +26,9 @@ from numba import njit
 #: A pair weight callable ``weight(d, i, j, d_max) -> w``: see :func:`pair_weights`.
 WeightFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]
 
-# Quantized sums must fit int64: every sum of one row's |q_ij| stays below 2**62.
-_SUM_LIMIT_LOG2 = 62
+# Quantized pair weights are int32 with |q_ij| <= 2**30; a sample's sum of at most M of them
+# cannot overflow int64.
+PAIR_LIMIT_LOG2 = 30
 
 
 def sphere_constant(dim: int) -> float:
@@ -65,13 +66,18 @@ def d_min_default(d_max: float, n: int, m: int, beta: float, gamma: float) -> fl
 
 @njit(cache=True, inline="always")
 def default_weight_scalar(d: float, d_max: float, d_min: float, alpha: float) -> float:
-    """Eq. (1)/(4) for one pair; shared by every code path so all see identical floats."""
+    """Eq. (1)/(4) for one pair; every code path calls this, so all see identical floats."""
     dh = d
     if dh < d_min:
         dh = d_min
     if dh > d_max:
         dh = d_max
-    return (1.0 - dh / d_max) ** alpha
+    base = 1.0 - dh / d_max
+    if alpha == 8.0:  # the default: three squarings instead of pow
+        b2 = base * base
+        b4 = b2 * b2
+        return b4 * b4
+    return base**alpha
 
 
 @njit(cache=True)
@@ -115,19 +121,18 @@ def pair_weights(
     return w
 
 
-def quantization_scale(max_degree: np.ndarray, max_abs_weight: np.ndarray) -> np.ndarray:
-    """Power-of-two fixed-point scale per set: ``scale * max_degree * max|w| <= 2**62``.
+def quantization_scale(max_abs_weight) -> np.ndarray:
+    """Power-of-two fixed-point scale: the largest ``2**e`` with ``2**e * max|w| <= 2**30``.
 
-    A power of two makes ``w * scale`` exact, so the quantized value only depends on ``w``.
+    A power of two makes ``w * scale`` exact, so a quantized weight depends only on ``w`` and
+    on the set's largest ``|w|`` (the default weight's bound 1 gives the scale ``2**30``).
     """
-    bound = np.maximum(np.asarray(max_degree, np.float64), 1.0) * np.asarray(
-        max_abs_weight, np.float64
-    )
-    bound = np.where(bound > 0, bound, 1.0)
-    _, exponent = np.frexp(bound)  # bound <= 2**exponent
-    return np.ldexp(1.0, _SUM_LIMIT_LOG2 - exponent)
+    bound = np.asarray(max_abs_weight, np.float64)
+    mantissa, exponent = np.frexp(np.where(bound > 0, bound, 1.0))  # bound <= 2**exponent
+    exponent = exponent - (mantissa == 0.5)  # bound is a power of two: 2**(exponent - 1)
+    return np.ldexp(1.0, PAIR_LIMIT_LOG2 - exponent)
 
 
 def quantize(w: np.ndarray, scale: float | np.ndarray) -> np.ndarray:
-    """Fixed-point pair weights ``rint(w * scale)`` as int64."""
-    return np.rint(w * scale).astype(np.int64)
+    """Fixed-point pair weights ``rint(w * scale)`` as int32."""
+    return np.rint(w * scale).astype(np.int32)
