@@ -9,7 +9,11 @@
    including Numba's compilation of the elimination kernels), warm (same process, generated
    again without cache), from the disk cache (a new process) and from the memory cache.
 
-    python benchmarks/bench_plugin.py [--res 512] [--spp 64] [--repeats 7]
+3. With ``--quality``: the table behind the default ``ratio`` (mean rho of the prefixes of
+   4..64 of the generated 2D sets, 20 families = 160 sets per M/N, and of a random order of the
+   same sets) and the per-pixel prefix rho served by the sampler, ordered and not.
+
+    python benchmarks/bench_plugin.py [--res 512] [--spp 64] [--repeats 7] [--quality]
 """
 
 from __future__ import annotations
@@ -23,10 +27,14 @@ import sys
 import tempfile
 import time
 
+import numpy as np
+
 import sampler  # LLVM setup before mitsuba
 from sampler import sets
 import drjit as dr
 import mitsuba as mi
+
+PREFIXES = (4, 8, 16, 32, 64)
 
 
 def bench_scene(sampler_type: str, res: int, spp: int):
@@ -115,17 +123,66 @@ def generation_times() -> dict:
     }
 
 
+def mean_prefix_rho(point_sets) -> np.ndarray:
+    """Mean rho (toroidal) of the prefixes :data:`PREFIXES` over ``point_sets``."""
+    return np.array([[sampler.rho(np.asarray(p[:k], np.float64), tiling=True)[0]
+                      for k in PREFIXES] for p in point_sets]).mean(axis=0)
+
+
+def ratio_table(families: int = 20, ratios=(2, 3, 4, 5, 8)) -> list[dict]:
+    rng = np.random.default_rng(0)
+    rows = []
+    for ratio in ratios:
+        t = time.perf_counter()
+        pairs = [p for seed in range(families)
+                 for p in sets.generate(64, seed=seed, ratio=ratio).pairs]
+        seconds = (time.perf_counter() - t) / families
+        rows.append({"ratio": ratio, "rho": mean_prefix_rho(pairs).round(3).tolist(),
+                     "worst_prefix": round(float(np.mean([sets.worst_prefix_rho(p)
+                                                          for p in pairs])), 3),
+                     "random_order": mean_prefix_rho(
+                         [p[rng.permutation(64)] for p in pairs]).round(3).tolist(),
+                     "generation_s": round(seconds, 3)})
+    return rows
+
+
+def per_pixel_rho(pixels: int = 256) -> dict:
+    """Per-pixel prefix rho of the pixel, lens and light dimensions as the sampler serves them."""
+    out = {}
+    for ordered in (True, False):
+        s = mi.load_dict({"type": "elimination", "sample_count": 64, "ordered": ordered})
+        s.seed(0, pixels * 64)
+        dims = [np.array(s.next_2d()).T.reshape(pixels, 64, 2) for _ in range(3)]
+        out["ordered" if ordered else "unordered"] = \
+            mean_prefix_rho([p for d in dims for p in d]).round(3).tolist()
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--res", type=int, default=512)
     parser.add_argument("--spp", type=int, default=64)
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--variant", default="llvm_ad_rgb")
+    parser.add_argument("--quality", action="store_true",
+                        help="also print the M/N table and the per-pixel prefix rho")
     args = parser.parse_args(argv)
     mi.set_variant(args.variant)
     sampler.register()
     result = {"variant": args.variant, "render": render_ratio(args.res, args.spp, args.repeats),
               "sets": generation_times()}
+    if args.quality:
+        result["ratio_table"] = ratio_table()
+        result["per_pixel_rho"] = per_pixel_rho()
+        print("| M/N | rho " + " | ".join(map(str, PREFIXES)) + " | worst prefix | random order "
+              + " / ".join(map(str, PREFIXES[:-1])) + " | generation |")
+        for row in result["ratio_table"]:
+            print(f"| {row['ratio']:g} | " + " | ".join(f"{v:.3f}" for v in row["rho"])
+                  + f" | {row['worst_prefix']:.3f} | "
+                  + " / ".join(f"{v:.2f}" for v in row["random_order"][:-1])
+                  + f" | {row['generation_s']:.3f} s |")
+        for name, values in result["per_pixel_rho"].items():
+            print(f"per pixel, {name}: " + " / ".join(f"{v:.2f}" for v in values))
     r, s = result["render"], result["sets"]
     print(f"render {args.res}x{args.res}, {args.spp} spp, direct, thin lens ({args.variant}):")
     for name, ts in r["seconds"].items():

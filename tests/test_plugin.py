@@ -309,6 +309,20 @@ def test_samples_per_pass_is_a_clear_error():
     assert any("samples_per_pass" in m and "not supported" in m for m in chain), chain
 
 
+def test_wavefront_not_a_multiple_of_spp_is_a_clear_error():
+    s = make(sample_count=16)
+    with pytest.raises(RuntimeError, match="samples_per_pass"):
+        s.seed(0, 24)
+    s.seed(0, 1)  # what mi.render calls to reset the sensor's sampler: one lane, accepted
+
+
+def test_small_sample_counts():
+    for n in (1, 2, 4):
+        s = make(sample_count=n)
+        (a,) = draw(s, 3, calls=("2d",))
+        assert a.shape == (3, n, 2) and np.all((a >= 0) & (a < 1))
+
+
 def test_scalar_variant_matches_llvm_sequence():
     """scalar_rgb seeds one pixel and advances sample by sample: the same values as one
     llvm lane per sample."""
