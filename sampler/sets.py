@@ -18,13 +18,15 @@ pairs is one 6D Poisson disk sample.
 A family is a deterministic function of ``(sample_count, seed, mode, ratio)``. It is generated
 once per process (in-memory cache) and stored under the user's cache directory
 (``$XDG_CACHE_HOME/sample-elimination`` or ``~/.cache/sample-elimination``), so a second process
-reuses it. A cache file is written atomically (a temporary file, then :func:`os.replace`) and
+reuses it (the file name includes a fingerprint of the package's code, so families made by
+other code are not reused). A cache file is written atomically (a temporary file, then :func:`os.replace`) and
 validated on read (arrays, shapes, dtype, range and a SHA-256 checksum); a file that fails any
 check is regenerated, never trusted.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import os
@@ -55,8 +57,6 @@ DEFAULT_RATIO = 5.0
 #: every pixel; keeping the best of 4 by worst prefix rho costs ~0.05 s for 64 samples. (Of 300
 #: single draws of 64 from 320, 8% have a prefix with rho < 0.60; mean worst prefix 0.626.)
 TRIES = 4
-#: Bumped whenever the content of a family for the same key changes.
-FORMAT = 2
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ def generate(sample_count: int, *, seed: int = 0, mode: str = "union2d",
     check_parameters(sample_count, mode, ratio)
     n, m = sample_count, candidate_count(sample_count, ratio)
     rng = np.random.default_rng(
-        [FORMAT, seed & 0xFFFFFFFF, n, MODES.index(mode), round(ratio * 1000)])
+        [seed & 0xFFFFFFFF, n, MODES.index(mode), round(ratio * 1000)])
     pairs = _progressive(rng, PAIR_SETS, n, m, 2)
     if mode == "joint":
         joint = _progressive(rng, 1, n, m, 2 * JOINT_PAIRS, beta=JOINT_BETA)[0]
@@ -145,10 +145,25 @@ def cache_dir() -> Path:
     return Path(base) / "sample-elimination"
 
 
+@functools.cache
+def code_fingerprint() -> str:
+    """Short SHA-256 of the ``sampler`` package's Python sources.
+
+    Part of every cache file name, so that a change of the elimination code (which would change
+    the sets) never serves families made by an older version.
+    """
+    digest = hashlib.sha256()
+    for source in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(source.name.encode())
+        digest.update(source.read_bytes())
+    return digest.hexdigest()[:12]
+
+
 def cache_path(sample_count: int, seed: int, mode: str, ratio: float) -> Path:
-    """File of one family in :func:`cache_dir` (the key and :data:`FORMAT` in its name)."""
-    return cache_dir() / (f"sets-f{FORMAT}-{mode}-n{sample_count}-r{ratio:g}-s{seed}"
-                          f"-p{PAIR_SETS}-q{SINGLE_SETS}.npz")
+    """File of one family in :func:`cache_dir`: the key and :func:`code_fingerprint` in its
+    name."""
+    return cache_dir() / (f"sets-{code_fingerprint()}-{mode}-n{sample_count}-r{ratio:g}"
+                          f"-s{seed}-p{PAIR_SETS}-q{SINGLE_SETS}.npz")
 
 
 def _checksum(pairs: np.ndarray, singles: np.ndarray) -> str:

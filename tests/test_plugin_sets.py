@@ -138,3 +138,15 @@ def test_bad_parameters(kwargs, error, word):
     args = {"sample_count": 8, **kwargs}
     with pytest.raises(error, match=word):
         sets.load(args.pop("sample_count"), **args)
+
+
+def test_other_code_does_not_reuse_the_cache(monkeypatch):
+    sets.load(4, seed=0)
+    old = sets.cache_path(4, 0, "union2d", sets.DEFAULT_RATIO)
+    sets.clear_memory_cache()
+    monkeypatch.setattr(sets, "code_fingerprint", lambda: "000000000000")
+    calls = []
+    generate = sets.generate
+    monkeypatch.setattr(sets, "generate", lambda *a, **k: calls.append(1) or generate(*a, **k))
+    sets.load(4, seed=0)
+    assert calls == [1] and sets.cache_path(4, 0, "union2d", sets.DEFAULT_RATIO) != old
