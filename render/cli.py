@@ -1,0 +1,68 @@
+"""Command line: ``python -m render [experiment ...]``.
+
+``python -m render`` with no arguments runs the experiment on the default scene into
+``results/<scene>/``. Bad input (unknown scene, invalid scene file, res <= 0, threshold < 0,
+max_spp not a power of two, unwritable output folder) prints one clear message and exits
+with status 2; Ctrl-C exits with 130 and leaves no half-written file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import scenes
+from .adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD
+from .estimators import ESTIMATORS
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m render",
+        description="Adaptive progressive rendering with weighted sample elimination "
+                    "(Yuksel 2015, Sec. 5.1). Without a command: the experiment on the "
+                    f"default scene ({scenes.DEFAULT_SCENE!r}) into results/<scene>/.")
+    sub = parser.add_subparsers(dest="command")
+    exp = sub.add_parser("experiment", help="reference, uniform and adaptive renders, "
+                                            "compared (summary.json, README.md, pictures)")
+    exp.add_argument("--scene", default=scenes.DEFAULT_SCENE,
+                     help=f"shipped scene name ({', '.join(scenes.available())}) or an XML "
+                          f"file (default: %(default)s)")
+    exp.add_argument("--res", type=int, default=512, help="width = height in pixels "
+                                                          "(default: %(default)s)")
+    exp.add_argument("--spp", type=int, default=64, help="max samples per pixel, a power of "
+                                                         "two (default: %(default)s)")
+    exp.add_argument("--threshold", type=float, default=DEFAULT_THRESHOLD,
+                     help="stop a pixel when its estimated relative error is below this "
+                          "(default: %(default)s, the same for every scene)")
+    exp.add_argument("--min-spp", type=int, default=DEFAULT_MIN_SPP,
+                     help="samples before the first estimate (default: %(default)s)")
+    exp.add_argument("--estimator", choices=ESTIMATORS, default="difference",
+                     help="per-pixel error estimate (default: %(default)s)")
+    exp.add_argument("--seed", type=int, default=0, help="render seed (default: %(default)s)")
+    exp.add_argument("--out", default=None, help="output folder (default: results/<scene>)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
+    if args.command is None:
+        args = _parser().parse_args(["experiment"])
+    try:
+        import mitsuba as mi
+
+        mi.set_variant("llvm_ad_rgb")
+        from .experiment import experiment, table
+
+        summary = experiment(args.scene, res=args.res, max_spp=args.spp,
+                             threshold=args.threshold, min_spp=args.min_spp,
+                             estimator=args.estimator, seed=args.seed, out=args.out)
+    except (ValueError, TypeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted; finished files are complete, nothing half-written is left",
+              file=sys.stderr)
+        return 130
+    print(table(summary), end="")
+    return 0

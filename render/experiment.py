@@ -1,0 +1,256 @@
+"""The paper's Sec. 5.1 / Fig. 8 experiment: adaptive progressive rendering against uniform.
+
+Runs, all on the same scene and resolution:
+
+- ``reference``: Mitsuba's ``independent`` sampler, ``reference_spp`` (>= 4096) samples per
+  pixel in chunks, cached on disk (keyed by the scene's content, resolution and spp);
+- ``uniform``: plain ``mi.render`` with ``<sampler type="elimination">``, ``max_spp`` everywhere;
+- ``adaptive_ordered``: :func:`render.adaptive` with the same progressively ordered sets;
+- ``adaptive_unordered``: the same sets served in a random order (``ordered=false``), same
+  threshold: the paper's control, where the error estimate should fail;
+- ``adaptive_independent``, ``adaptive_ldsampler``: the adaptive loop with Mitsuba's samplers.
+
+Each render runs once cold (kernels compiled on first use) and then ``WARM_REPEATS`` times;
+``seconds`` is the fastest warm run (the machine is shared, so the minimum is the least noisy
+estimate of the cost), ``seconds_cold`` the first one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+from tqdm import tqdm
+
+from . import images, metrics, scenes
+from .adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, AdaptiveResult, adaptive, check_levels
+
+#: Samples per pixel of the reference (the issue asks for at least 4096).
+REFERENCE_SPP = 4096
+#: Reference samples per pixel rendered in one ``mi.render`` call (bounds the wavefront).
+REFERENCE_CHUNK = 256
+#: Warm repetitions after the cold run of every timed render.
+WARM_REPEATS = 2
+
+#: Sampler plugin of every adaptive run.
+ADAPTIVE_RUNS = {
+    "adaptive_ordered": {"type": "elimination", "ordered": True},
+    "adaptive_unordered": {"type": "elimination", "ordered": False},
+    "adaptive_independent": {"type": "independent"},
+    "adaptive_ldsampler": {"type": "ldsampler"},
+}
+RUN_NAMES = ("reference", "uniform", *ADAPTIVE_RUNS)
+#: Fields of every run in ``summary.json``.
+RUN_FIELDS = ("samples", "seconds", "seconds_cold", "relmse", "flip", "missed")
+#: Error heat maps span [0, ERROR_MAP_RANGE * threshold]: bright means far above the threshold.
+ERROR_MAP_RANGE = 4.0
+
+
+@dataclass(frozen=True)
+class Run:
+    """One rendered configuration: its image, samples per pixel and timings."""
+
+    image: np.ndarray
+    spp: np.ndarray
+    seconds: float
+    seconds_cold: float
+
+
+def prepare_output(out: Path) -> None:
+    """Create ``out`` (and ``out/cache``) and check it is writable; ValueError if not."""
+    try:
+        (out / "cache").mkdir(parents=True, exist_ok=True)
+        images.write_text(out / ".write-test", "")
+        (out / ".write-test").unlink()
+    except OSError as exc:
+        raise ValueError(f"output folder {str(out)!r} cannot be written: {exc.strerror}") from None
+
+
+def reference(xml: str, name: str, *, res: int, spp: int, cache: Path) -> Run:
+    """The independent-sampler reference, from ``cache`` when it holds this exact one."""
+    stem = f"reference-{name}-{scenes.fingerprint(xml)}-{res}px-{spp}spp"
+    exr, meta = cache / f"{stem}.exr", cache / f"{stem}.json"
+    if exr.is_file() and meta.is_file():
+        try:
+            seconds = json.loads(meta.read_text())["seconds"]
+            image = images.read_exr(exr)
+            if image.shape == (res, res, 3) and np.isfinite(image).all():
+                print(f"reference: cached {exr}")
+                return Run(image, np.full((res, res), spp), seconds, seconds)
+        except (OSError, ValueError, KeyError, RuntimeError):
+            pass  # a damaged cache entry is rendered again, not trusted
+    scene = scenes.load(scenes.with_sampler(xml, {"type": "independent"}), res=res,
+                        spp=REFERENCE_CHUNK)
+    chunks = math.ceil(spp / REFERENCE_CHUNK)
+    total = np.zeros((res, res, 3))
+    t0 = time.perf_counter()
+    for i in tqdm(range(chunks), desc="reference", unit="chunk"):
+        total += np.asarray(mi.render(scene, spp=REFERENCE_CHUNK, seed=10_000 + i))
+    seconds = time.perf_counter() - t0
+    image = (total / chunks).astype(np.float32)
+    images.write_exr(exr, image)
+    images.write_text(meta, json.dumps({"seconds": seconds}))
+    return Run(image, np.full((res, res), chunks * REFERENCE_CHUNK), seconds, seconds)
+
+
+def uniform(scene: mi.Scene, *, max_spp: int, seed: int) -> Run:
+    """Plain ``mi.render`` with all ``max_spp`` samples in every pixel."""
+    times, image = [], None
+    for _ in tqdm(range(1 + WARM_REPEATS), desc="uniform", unit="render"):
+        t0 = time.perf_counter()
+        image = np.asarray(mi.render(scene, spp=max_spp, seed=seed), dtype=np.float32)
+        times.append(time.perf_counter() - t0)
+    return Run(image, np.full(image.shape[:2], max_spp), min(times[1:]), times[0])
+
+
+def adaptive_run(name: str, scene: mi.Scene, sampler: mi.Sampler, *, threshold: float,
+                 max_spp: int, min_spp: int, estimator: str, seed: int) -> Run:
+    """:func:`render.adaptive` with ``sampler``, cold then warm, with a progress bar."""
+    levels = int(math.log2(max_spp // min_spp)) + 1
+    results: list[AdaptiveResult] = []
+    with tqdm(total=(1 + WARM_REPEATS) * levels, desc=name, unit="level") as bar:
+        for _ in range(1 + WARM_REPEATS):
+            result = adaptive(scene, threshold=threshold, max_spp=max_spp, min_spp=min_spp,
+                              estimator=estimator, seed=seed, sampler=sampler,
+                              callback=lambda *_: bar.update())
+            bar.update(levels * (len(results) + 1) - bar.n)  # levels skipped by early stops
+            results.append(result)
+    return Run(results[-1].image, results[-1].spp, min(r.seconds for r in results[1:]),
+               results[0].seconds)
+
+
+def scores(run: Run, ref: np.ndarray, *, max_spp: int, threshold: float) -> dict:
+    """The ``summary.json`` entry of one run."""
+    return {
+        "samples": int(run.spp.sum()),
+        "seconds": round(run.seconds, 4),
+        "seconds_cold": round(run.seconds_cold, 4),
+        "relmse": metrics.relmse(run.image, ref),
+        "flip": metrics.flip(run.image, ref),
+        "missed": metrics.missed(run.image, ref, run.spp, max_spp=max_spp, threshold=threshold),
+    }
+
+
+def write_run_images(out: Path, name: str, run: Run, ref: np.ndarray, *, max_spp: int,
+                     threshold: float) -> None:
+    """EXR, sRGB preview, spp heat map (log2, 1 to max_spp) and relative-error heat map."""
+    images.write_exr(out / f"{name}.exr", run.image)
+    images.write_png(out / f"{name}.png", images.to_srgb8(run.image))
+    if name == "reference":
+        return
+    images.write_png(out / f"{name}_spp.png",
+                     images.heat_map(run.spp, vmin=1, vmax=max_spp, cmap="viridis", log2=True))
+    images.write_png(out / f"{name}_error.png",
+                     images.heat_map(metrics.relative_error(run.image, ref), vmin=0.0,
+                                     vmax=ERROR_MAP_RANGE * max(threshold, 1e-3), cmap="magma"))
+
+
+
+def comparison_figure(path: Path, runs: dict[str, Run], ref: np.ndarray, *, max_spp: int,
+                      threshold: float) -> None:
+    """spp maps (top) and true relative-error maps (bottom) of the adaptive runs side by side."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm, Normalize
+
+    names = list(ADAPTIVE_RUNS)
+    fig, axes = plt.subplots(2, len(names), figsize=(3.2 * len(names) + 1.2, 6.6),
+                             squeeze=False, layout="constrained")
+    vmax = ERROR_MAP_RANGE * max(threshold, 1e-3)
+    for j, name in enumerate(names):
+        run = runs[name]
+        spp_img = axes[0, j].imshow(run.spp, cmap="viridis", norm=LogNorm(1, max_spp))
+        err_img = axes[1, j].imshow(metrics.relative_error(run.image, ref), cmap="magma",
+                                    norm=Normalize(0.0, vmax))
+        axes[0, j].set_title(f"{name}\nmean {run.spp.mean():.1f} spp", fontsize=9)
+        for ax in axes[:, j]:
+            ax.set_axis_off()
+    fig.colorbar(spp_img, ax=axes[0, :], label="samples per pixel", shrink=0.9)
+    fig.colorbar(err_img, ax=axes[1, :], label="true relative error", shrink=0.9)
+    with images.atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+
+
+def table(summary: dict) -> str:
+    """Markdown table of a summary, with each run's ratios to ``uniform``."""
+    runs, base = summary["runs"], summary["runs"]["uniform"]
+    rows = ["| run | samples | % of uniform | seconds (warm) | % of uniform | seconds (cold) "
+            "| relMSE | x uniform | FLIP | x uniform | missed |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for name, r in runs.items():
+        rows.append(
+            f"| {name} | {r['samples']:,} | {100 * r['samples'] / base['samples']:.1f} "
+            f"| {r['seconds']:.3f} | {100 * r['seconds'] / base['seconds']:.1f} "
+            f"| {r['seconds_cold']:.3f} | {r['relmse']:.5f} | {r['relmse'] / base['relmse']:.3f} "
+            f"| {r['flip']:.4f} | {r['flip'] / base['flip']:.3f} | {100 * r['missed']:.2f}% |")
+    return "\n".join(rows) + "\n"
+
+
+def readme(summary: dict, *, estimator: str, min_spp: int, reference_spp: int) -> str:
+    """The output folder's README.md: settings, table and pictures."""
+    s = summary
+    pics = " ".join(f"![{n}]({n}.png)" for n in ("reference", "uniform", "adaptive_ordered",
+                                                  "adaptive_unordered"))
+    return (
+        f"# Adaptive progressive rendering: scene `{s['scene']}`, {s['resolution']}x"
+        f"{s['resolution']}\n\n"
+        f"Threshold {s['threshold']} on the `{estimator}` estimate of the relative error, "
+        f"{min_spp} to {s['max_spp']} samples per pixel in power-of-two levels; reference: "
+        f"`independent`, {reference_spp} spp. `seconds` is the fastest warm run, "
+        f"`missed` the share of all pixels that stopped early with a true relative error above "
+        f"the threshold. Made by `python -m render experiment --scene {s['scene']} --res "
+        f"{s['resolution']}`.\n\n"
+        f"{table(s)}\n"
+        f"Samples per pixel (top) and true relative error (bottom, 0 to "
+        f"{ERROR_MAP_RANGE:g}x the threshold):\n\n![spp and error maps](comparison.png)\n\n"
+        f"Reference, uniform, adaptive ordered, adaptive unordered:\n\n{pics}\n")
+
+
+def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: int = 64,
+               threshold: float = DEFAULT_THRESHOLD, min_spp: int = DEFAULT_MIN_SPP,
+               estimator: str = "difference", seed: int = 0,
+               reference_spp: int = REFERENCE_SPP, out: str | Path | None = None) -> dict:
+    """Run the experiment and write its files into ``out`` (default ``results/<scene>``).
+
+    Returns the summary (also written as ``summary.json``). Raises ValueError for bad input.
+    """
+    from sampler.plugin import register as register_elimination
+
+    if isinstance(res, bool) or not isinstance(res, int) or res <= 0:
+        raise ValueError(f"res must be a positive integer, got {res!r}")
+    check_levels(max_spp, min_spp, threshold)
+    if reference_spp < REFERENCE_CHUNK:
+        raise ValueError(f"reference_spp must be at least {REFERENCE_CHUNK}, got {reference_spp}")
+    name, xml = scenes.scene_file(scene)
+    out = Path(out) if out is not None else Path("results") / name
+    prepare_output(out)
+    register_elimination()
+
+    runs = {"reference": reference(xml, name, res=res, spp=reference_spp, cache=out / "cache")}
+    scene_obj = scenes.load(scenes.with_sampler(xml, ADAPTIVE_RUNS["adaptive_ordered"]),
+                            res=res, spp=max_spp)
+    runs["uniform"] = uniform(scene_obj, max_spp=max_spp, seed=seed)
+    for run_name, plugin in ADAPTIVE_RUNS.items():
+        plugin_sampler = mi.load_dict({**plugin, "sample_count": max_spp})
+        runs[run_name] = adaptive_run(run_name, scene_obj, plugin_sampler, threshold=threshold,
+                                      max_spp=max_spp, min_spp=min_spp, estimator=estimator,
+                                      seed=seed)
+    dr.flush_malloc_cache()
+
+    ref = runs["reference"].image
+    summary = {"scene": name, "resolution": res, "max_spp": max_spp, "threshold": threshold,
+               "runs": {n: scores(r, ref, max_spp=max_spp, threshold=threshold)
+                        for n, r in tqdm(runs.items(), desc="scoring", unit="run")}}
+    for run_name, run in tqdm(runs.items(), desc="writing", unit="run"):
+        write_run_images(out, run_name, run, ref, max_spp=max_spp, threshold=threshold)
+    comparison_figure(out / "comparison.png", runs, ref, max_spp=max_spp, threshold=threshold)
+    images.write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    images.write_text(out / "README.md", readme(summary, estimator=estimator, min_spp=min_spp,
+                                                reference_spp=reference_spp))
+    return summary
