@@ -283,55 +283,71 @@ def _rounds(indptr, nbr, q, q_transposed, rank, set_size, count, chunks):
     blocker = np.full(n, -1, np.int64)
     counted = np.zeros(k_sets, np.int64)  # removed with a key above the set's live maximum
     done = np.zeros(k_sets, np.bool_)
-    pending = np.empty(0, np.int64)  # removed, key not (yet) above the live maximum
-    active = np.arange(n)  # live samples of the sets not done
+    active = np.arange(n)  # active[:n_active]: live samples of the sets not done
+    n_active = n
+    pending = np.empty(n, np.int64)  # pending[:n_pending]: removed, key not above live max
+    n_pending = 0
+    fresh = np.empty(n, np.int64)
     top = np.empty(n, np.bool_)
     lw = np.empty(k_sets, np.int64)
     li = np.empty(k_sets, np.int64)
-    while active.shape[0] > 0:
-        size = active.shape[0]
+    while n_active > 0:
         # Parallel loops cost a launch (much more on a busy machine): only for big rounds.
-        if chunks > 0 and size >= _PARALLEL_MIN:
-            _local_maxima_parallel(active, indptr, nbr, w, rank, blocker, top, chunks)
+        if chunks > 0 and n_active >= _PARALLEL_MIN:
+            _local_maxima_parallel(active[:n_active], indptr, nbr, w, rank, blocker, top, chunks)
         else:
-            _local_maxima_range(0, size, active, indptr, nbr, w, rank, blocker, top)
-        fresh = active[top[:size]]
+            _local_maxima_range(0, n_active, active, indptr, nbr, w, rank, blocker, top)
+        n_fresh = 0
+        for a in range(n_active):
+            if top[a]:
+                fresh[n_fresh] = active[a]
+                n_fresh += 1
         # Each set's largest live key is a local maximum, so it is among the fresh ones.
         lw[:] = -1
         li[:] = n
-        for p in fresh:
+        for c in range(n_fresh):
+            p = fresh[c]
             k = rank[p] // set_size
             if _beats(w[p], rank[p], lw[k], li[k]):
                 lw[k] = w[p]
                 li[k] = rank[p]
-        keep = np.ones(pending.shape[0], np.bool_)
-        for c in range(pending.shape[0]):
+        kept = 0
+        for c in range(n_pending):
             p = pending[c]
             k = rank[p] // set_size
             if _beats(removal[p], rank[p], lw[k], li[k]):
                 counted[k] += 1
-                keep[c] = False
                 if counted[k] >= count:
                     done[k] = True
-        pending = pending[keep]
-        for c in range(fresh.shape[0]):
-            top[c] = not done[rank[fresh[c]] // set_size]
-        fresh = fresh[top[: fresh.shape[0]]]
-        for p in fresh:
+            else:
+                pending[kept] = p
+                kept += 1
+        n_pending = kept
+        for c in range(n_fresh):
+            p = fresh[c]
+            if done[rank[p] // set_size]:
+                continue
             removal[p] = w[p]
             w[p] = -1
+            pending[n_pending] = p
+            n_pending += 1
         # Push the removed samples' contributions: local maxima are pairwise non-adjacent,
         # and integer sums do not depend on the order.
-        for p in fresh:
+        for c in range(n_fresh):
+            p = fresh[c]
+            if w[p] >= 0:  # its set is done: not removed
+                continue
             for e in range(indptr[p], indptr[p + 1]):
                 i = nbr[e]
                 if w[i] >= 0:
                     w[i] -= q_transposed[e]
-        pending = np.concatenate((pending, fresh))
-        for a in range(size):
+        kept = 0
+        for a in range(n_active):
             p = active[a]
-            top[a] = w[p] >= 0 and not done[rank[p] // set_size]
-        active = active[top[:size]]
+            if w[p] >= 0 and not done[rank[p] // set_size]:
+                active[kept] = p
+                kept += 1
+        n_active = kept
     return removal
 
 

@@ -97,6 +97,57 @@ def _grid_sort(x, set_size, lo, width, ncell, axes):
     return start, order
 
 
+@njit(cache=True, inline="always")
+def _decode_cell(c, per_set, ncell, coord):
+    """Coordinates of cell c within its set (row-major, axis 0 slowest); returns the set's
+    first cell."""
+    rest = c % per_set
+    for g in range(ncell.shape[0] - 1, -1, -1):
+        coord[g] = rest % ncell[g]
+        rest //= ncell[g]
+    return c - c % per_set
+
+
+@njit(cache=True, inline="always")
+def _next_cell(coord, ncell):
+    """Advance cell coordinates by one (odometer); True when they wrap to the next set."""
+    for g in range(ncell.shape[0] - 1, -1, -1):
+        coord[g] += 1
+        if coord[g] < ncell[g]:
+            return False
+        coord[g] = 0
+    return True
+
+
+@njit(cache=True, inline="always")
+def _stencil_cells(base, coord, ncell, offsets, tiling, cells):
+    """The 3**G cells around the cell at coord (-1 where the stencil leaves an untiled box).
+    No integer division: this runs for every cell."""
+    for s in range(offsets.shape[0]):
+        nc = 0
+        for g in range(ncell.shape[0]):
+            k = coord[g] + offsets[s, g]
+            if k < 0 or k >= ncell[g]:
+                if not tiling:
+                    nc = -1
+                    break
+                k = k + ncell[g] if k < 0 else k - ncell[g]
+            nc = nc * ncell[g] + k
+        cells[s] = nc if nc < 0 else base + nc
+
+
+@njit(cache=True)
+def _stencil_offsets(ng):
+    """All offsets in {-1, 0, 1}**ng, the cell's own first-axis-major."""
+    out = np.empty((3**ng, ng), np.int64)
+    for s in range(3**ng):
+        code = s
+        for g in range(ng):
+            out[s, g] = code % 3 - 1
+            code //= 3
+    return out
+
+
 @njit(cache=True)
 def _grid_cells_range(c0, c1, xs, extent, tiling, d2_max, ncell, start, counts, indptr, nbr,
                       quantized, dist, default, d_max, d_min, alpha, scale, fill):
@@ -106,34 +157,20 @@ def _grid_cells_range(c0, c1, xs, extent, tiling, d2_max, ncell, start, counts, 
     per_set = 1
     for g in range(ng):
         per_set *= ncell[g]
-    n_stencil = 3**ng
-    cells = np.empty(n_stencil, np.int64)
+    offsets = _stencil_offsets(ng)
+    cells = np.empty(offsets.shape[0], np.int64)
+    coord = np.empty(ng, np.int64)
+    base = _decode_cell(c0, per_set, ncell, coord)
     for c in range(c0, c1):
+        if c > c0 and _next_cell(coord, ncell):
+            base += per_set
         if start[c] == start[c + 1]:
             continue
-        base = (c // per_set) * per_set
-        # The stencil's cells (-1 where it leaves an untiled box), decoded once per cell.
-        for s in range(n_stencil):
-            nc = 0
-            rest = c - base
-            code = s
-            stride = per_set
-            for g in range(ng):
-                stride //= ncell[g]
-                k = rest // stride + code % 3 - 1
-                rest %= stride
-                code //= 3
-                if tiling:
-                    k = (k + ncell[g]) % ncell[g]
-                elif k < 0 or k >= ncell[g]:
-                    nc = -1
-                    break
-                nc = nc * ncell[g] + k
-            cells[s] = nc if nc < 0 else base + nc
+        _stencil_cells(base, coord, ncell, offsets, tiling, cells)
         for p in range(start[c], start[c + 1]):
             pos = indptr[p] if fill else 0
             cnt = 0
-            for s in range(n_stencil):
+            for s in range(cells.shape[0]):
                 if cells[s] < 0:
                     continue
                 for q in range(start[cells[s]], start[cells[s] + 1]):
@@ -324,19 +361,8 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell, 
     empty_i = np.empty(0, np.int32)
     empty_f = np.empty(0, np.float64)
     if axes.shape[0] > 0:
-        width = extent[axes] / ncell
-        start, perm = _grid_sort(x, s, lo[axes], width, ncell, axes)
-        xs = x[perm]
-        n_cells = start.shape[0] - 1
-        _grid_cells_range(0, n_cells, xs, extent, tiling, d2_max, ncell, start, counts, counts,
-                          empty_i, empty_i, empty_f, True, d_max, d_min, alpha, scales, False)
-        indptr = np.zeros(s + 1, np.int64)
-        indptr[1:] = np.cumsum(counts)
-        nbr = np.empty(indptr[s], np.int32)
-        quantized = np.empty(indptr[s], np.int32)
-        _grid_cells_range(0, n_cells, xs, extent, tiling, d2_max, ncell, start, counts, indptr,
-                          nbr, quantized, empty_f, True, d_max, d_min, alpha, scales, True)
-        return perm, indptr, nbr, quantized
+        return _set_grid_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell,
+                               axes)
     key = x[:, 0] - lo[0]
     perm = np.argsort(key, kind="mergesort")
     key0 = key[perm]
@@ -352,4 +378,60 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell, 
                  half_dist, True)
     indptr, nbr, quantized, _ = _symmetrize(s, half_ptr, half_nbr, half_dist, True, d_max, d_min,
                                             alpha, scales)
+    return perm, indptr, nbr, quantized
+
+
+@njit(cache=True)
+def _set_grid_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell, axes):
+    """:func:`set_graph` by the grid, serially: each unordered pair is tested once and stored
+    in both rows, first into rows sized by their candidate counts, then compacted."""
+    s = x.shape[0]
+    start, perm = _grid_sort(x, s, lo[axes], extent[axes] / ncell, ncell, axes)
+    xs = x[perm]
+    n_cells = start.shape[0] - 1
+    offsets = _stencil_offsets(ncell.shape[0])
+    cells = np.empty(offsets.shape[0], np.int64)
+    coord = np.zeros(ncell.shape[0], np.int64)
+    neighbors = np.empty((n_cells, offsets.shape[0]), np.int64)
+    for c in range(n_cells):
+        _stencil_cells(0, coord, ncell, offsets, tiling, neighbors[c])
+        _next_cell(coord, ncell)
+    cap = np.zeros(s + 1, np.int64)  # row p's slots: cap[p] .. cap[p + 1]
+    for c in range(n_cells):
+        cells = neighbors[c]
+        around = 0
+        for nc in cells:
+            if nc >= 0:
+                around += start[nc + 1] - start[nc]
+        for p in range(start[c], start[c + 1]):
+            cap[p + 1] = around - 1
+    for p in range(s):
+        cap[p + 1] += cap[p]
+    cursor = cap[:-1].copy()
+    nbr_slots = np.empty(cap[s], np.int32)
+    q_slots = np.empty(cap[s], np.int32)
+    for c in range(n_cells):
+        for nc in neighbors[c]:
+            if nc < c:  # each pair of cells once (the stencil relation is symmetric)
+                continue
+            for p in range(start[c], start[c + 1]):
+                for q in range(p + 1 if nc == c else start[nc], start[nc + 1]):
+                    d2 = _distance2(xs, p, q, extent, tiling)
+                    if d2 <= d2_max:
+                        v = np.int32(np.rint(default_weight_scalar(math.sqrt(d2), d_max, d_min,
+                                                                   alpha) * scale))
+                        nbr_slots[cursor[p]] = q
+                        q_slots[cursor[p]] = v
+                        cursor[p] += 1
+                        nbr_slots[cursor[q]] = p
+                        q_slots[cursor[q]] = v
+                        cursor[q] += 1
+    indptr = np.zeros(s + 1, np.int64)
+    for p in range(s):
+        indptr[p + 1] = indptr[p] + cursor[p] - cap[p]
+    nbr = np.empty(indptr[s], np.int32)
+    quantized = np.empty(indptr[s], np.int32)
+    for p in range(s):
+        nbr[indptr[p]:indptr[p + 1]] = nbr_slots[cap[p]:cursor[p]]
+        quantized[indptr[p]:indptr[p + 1]] = q_slots[cap[p]:cursor[p]]
     return perm, indptr, nbr, quantized
