@@ -5,15 +5,16 @@
    sampler first), one process, repeats interleaved (E, I, E, I, ...) so that load changes on a
    shared machine hit both alike. Reported: the median of the per-pair ratios and the ratio of
    the best times.
-2. Generation of the default 64-sample set family: cold (a new process, empty cache folder, so
-   including Numba's compilation of the elimination kernels), warm (same process, generated
-   again without cache), from the disk cache (a new process) and from the memory cache.
+2. Generation of the default 64-sample set family: cold (a new process, empty set cache; once
+   more with an empty Numba cache too, which adds the compilation of the elimination kernels),
+   warm (same process, generated again), from the disk cache (a new process) and from memory.
 
 3. With ``--quality``: the table behind the default ``ratio`` (mean rho of the prefixes of
    4..64 of the generated 2D sets, 20 families = 160 sets per M/N, and of a random order of the
    same sets) and the per-pixel prefix rho served by the sampler, ordered and not.
 
-    python benchmarks/bench_plugin.py [--res 512] [--spp 64] [--repeats 7] [--quality]
+    python benchmarks/bench_plugin.py [--res 512] [--spp 64] [--repeats 7] [--threads T]
+                                      [--quality]
 """
 
 from __future__ import annotations
@@ -108,14 +109,21 @@ print(json.dumps({"import": t_import, "load": t_load, "generate_warm": t_generat
 """
 
 
+def _child(env: dict) -> dict:
+    run = subprocess.run([sys.executable, "-c", _CHILD], env={**os.environ, **env}, check=True,
+                         capture_output=True, text=True)
+    return json.loads(run.stdout)
+
+
 def generation_times() -> dict:
+    """Set generation in new processes: with an empty set cache (once also with an empty
+    Numba cache, as on a fresh install), then with the disk cache the first one wrote."""
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as numba:
+        fresh = _child({"XDG_CACHE_HOME": cache, "NUMBA_CACHE_DIR": numba})
     with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "XDG_CACHE_HOME": cache}
-        runs = [json.loads(subprocess.run([sys.executable, "-c", _CHILD], env=env, check=True,
-                                          capture_output=True, text=True).stdout)
-                for _ in range(2)]
-    cold, cached = runs
+        cold, cached = (_child({"XDG_CACHE_HOME": cache}) for _ in range(2))
     return {
+        "cold_fresh_install_s": round(fresh["load"], 4),
         "cold_first_process_s": round(cold["load"], 4),
         "warm_generate_s": round(cold["generate_warm"], 4),
         "disk_cache_new_process_s": round(cached["load"], 4),
@@ -164,12 +172,17 @@ def main(argv=None) -> int:
     parser.add_argument("--spp", type=int, default=64)
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--variant", default="llvm_ad_rgb")
+    parser.add_argument("--threads", type=int, default=0,
+                        help="Dr.Jit LLVM worker threads (0: all cores); 1 is steadier on a "
+                             "shared machine")
     parser.add_argument("--quality", action="store_true",
                         help="also print the M/N table and the per-pixel prefix rho")
     args = parser.parse_args(argv)
     mi.set_variant(args.variant)
+    if args.threads:
+        dr.set_thread_count(args.threads)
     sampler.register()
-    result = {"variant": args.variant, "render": render_ratio(args.res, args.spp, args.repeats),
+    result = {"variant": args.variant, "threads": args.threads or os.cpu_count(), "render": render_ratio(args.res, args.spp, args.repeats),
               "sets": generation_times()}
     if args.quality:
         result["ratio_table"] = ratio_table()
@@ -190,7 +203,8 @@ def main(argv=None) -> int:
     print(f"  elimination / independent: median of pairs {r['ratio_median_of_pairs']:.3f}, "
           f"best {r['ratio_of_best']:.3f} (target <= 1.10)")
     print(f"set family of 64 (union2d, ratio {sets.DEFAULT_RATIO:g}): cold "
-          f"{s['cold_first_process_s']:.3f} s, warm {s['warm_generate_s']:.3f} s, disk cache "
+          f"{s['cold_first_process_s']:.3f} s ({s['cold_fresh_install_s']:.3f} s with an empty "
+          f"Numba cache), warm {s['warm_generate_s']:.3f} s, disk cache "
           f"{s['disk_cache_new_process_s']:.4f} s, memory {s['memory_cache_s'] * 1e6:.0f} us")
     print(json.dumps(result))
     return 0
