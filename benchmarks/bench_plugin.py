@@ -4,7 +4,7 @@
    spp: 512x512, 64 spp, ``direct``, a thin-lens camera, kernels warm (one untimed render per
    sampler first), one process, repeats interleaved (E, I, E, I, ...) so that load changes on a
    shared machine hit both alike. Reported: the median of the per-pair ratios and the ratio of
-   the best times.
+   the best times; and the samplers alone (five draws per lane, no rendering).
 2. Generation of the default 64-sample set family: cold (a new process, empty set cache; once
    more with an empty Numba cache too, which adds the compilation of the elimination kernels),
    warm (same process, generated again), from the disk cache (a new process) and from memory.
@@ -88,6 +88,24 @@ def render_ratio(res: int, spp: int, repeats: int) -> dict:
         "ratio_median_of_pairs": round(statistics.median(pairs), 4),
         "ratio_of_best": round(min(times["elimination"]) / min(times["independent"]), 4),
     }
+
+
+def draw_cost(lanes: int, repeats: int = 7) -> dict:
+    """Best time of the sampler alone: seed ``lanes`` lanes and reduce five draws (pixel, lens,
+    light, BSDF 1D and 2D, as ``direct`` uses them), per sampler."""
+    best = {}
+    for name in ("elimination", "independent"):
+        s = mi.load_dict({"type": name, "sample_count": 64})
+        times = []
+        for seed in range(repeats):
+            s.seed(seed, lanes)
+            total = s.next_2d() + s.next_2d() + s.next_2d() + s.next_2d() * s.next_1d()
+            t = time.perf_counter()
+            dr.eval(dr.sum(total.x + total.y))
+            dr.sync_thread()
+            times.append(time.perf_counter() - t)
+        best[name] = round(min(times[1:]), 4)  # the first one compiles
+    return best
 
 
 _CHILD = """
@@ -182,7 +200,9 @@ def main(argv=None) -> int:
     if args.threads:
         dr.set_thread_count(args.threads)
     sampler.register()
-    result = {"variant": args.variant, "threads": args.threads or os.cpu_count(), "render": render_ratio(args.res, args.spp, args.repeats),
+    result = {"variant": args.variant, "threads": args.threads or os.cpu_count(),
+              "render": render_ratio(args.res, args.spp, args.repeats),
+              "draws_only_s": draw_cost(args.res * args.res * args.spp),
               "sets": generation_times()}
     if args.quality:
         result["ratio_table"] = ratio_table()
@@ -202,6 +222,9 @@ def main(argv=None) -> int:
         print(f"  {name:12s} median {statistics.median(ts):.3f} s, best {min(ts):.3f} s")
     print(f"  elimination / independent: median of pairs {r['ratio_median_of_pairs']:.3f}, "
           f"best {r['ratio_of_best']:.3f} (target <= 1.10)")
+    d = result["draws_only_s"]
+    print(f"  the samplers alone (5 draws per lane): elimination {d['elimination']:.3f} s, "
+          f"independent {d['independent']:.3f} s")
     print(f"set family of 64 (union2d, ratio {sets.DEFAULT_RATIO:g}): cold "
           f"{s['cold_first_process_s']:.3f} s ({s['cold_fresh_install_s']:.3f} s with an empty "
           f"Numba cache), warm {s['warm_generate_s']:.3f} s, disk cache "
