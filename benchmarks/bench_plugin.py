@@ -38,9 +38,13 @@ import mitsuba as mi
 PREFIXES = (4, 8, 16, 32, 64)
 
 
+def _diffuse(rgb) -> dict:
+    return {"type": "diffuse", "reflectance": {"type": "rgb", "value": rgb}}
+
+
 def bench_scene(sampler_type: str, res: int, spp: int):
+    """Thin lens (near sphere blurred), a rectangular area light, a checkerboard floor."""
     T = mi.ScalarTransform4f
-    diffuse = lambda rgb: {"type": "diffuse", "reflectance": {"type": "rgb", "value": rgb}}  # noqa: E731
     return mi.load_dict({
         "type": "scene",
         "integrator": {"type": "direct"},
@@ -57,9 +61,9 @@ def bench_scene(sampler_type: str, res: int, spp: int):
                   "bsdf": {"type": "diffuse", "reflectance": {
                       "type": "checkerboard", "to_uv": T().scale(20)}}},
         "wall": {"type": "rectangle", "to_world": T().translate([0, 0, -3]).scale(10),
-                 "bsdf": diffuse([0.5, 0.5, 0.6])},
+                 "bsdf": _diffuse([0.5, 0.5, 0.6])},
         "near": {"type": "sphere", "center": [-0.9, 0.5, 2.2], "radius": 0.5,
-                 "bsdf": diffuse([0.8, 0.3, 0.2])},
+                 "bsdf": _diffuse([0.8, 0.3, 0.2])},
         "focus": {"type": "sphere", "center": [0.4, 0.6, 0], "radius": 0.6,
                   "bsdf": {"type": "roughplastic", "alpha": 0.2}},
     })

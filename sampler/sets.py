@@ -9,19 +9,19 @@ A *set family* is everything the ``elimination`` sampler gathers from:
 
 Each set is ``sampler.eliminate(points, N, progressive=True, tiling=True)`` applied to
 ``M = ceil(ratio * N)`` uniform random points, so every power-of-two prefix of it is itself a
-Poisson disk set (paper Sec. 5.1); of :data:`TRIES` such sets the one whose worst prefix (4, 8,
-..., N samples) has the largest rho is kept. In mode ``"joint"`` the first :data:`JOINT_PAIRS` pairs are
-not independent: they are the coordinate pairs (0, 1), (2, 3), (4, 5) of *one* progressive 6D
-elimination (without weight limiting, see :data:`JOINT_BETA`), so sample ``k`` of the three
-pairs is one 6D Poisson disk sample.
+Poisson disk set (paper Sec. 5.1); of :data:`TRIES` such sets the one whose worst prefix (4,
+8, ..., N samples) has the largest rho is kept. In mode ``"joint"`` the first
+:data:`JOINT_PAIRS` pairs are not independent: they are the coordinate pairs (0, 1), (2, 3),
+(4, 5) of *one* progressive 6D elimination (without weight limiting, see :data:`JOINT_BETA`),
+so sample ``k`` of the three pairs is one 6D Poisson disk sample.
 
 A family is a deterministic function of ``(sample_count, seed, mode, ratio)``. It is generated
 once per process (in-memory cache) and stored under the user's cache directory
 (``$XDG_CACHE_HOME/sample-elimination`` or ``~/.cache/sample-elimination``), so a second process
-reuses it (the file name includes a fingerprint of the package's code, so families made by
-other code are not reused). A cache file is written atomically (a temporary file, then :func:`os.replace`) and
-validated on read (arrays, shapes, dtype, range and a SHA-256 checksum); a file that fails any
-check is regenerated, never trusted.
+reuses it; the file name includes a fingerprint of the package's code, so families made by
+other code are not reused. A cache file is written atomically (a temporary file, then
+:func:`os.replace`) and validated on read (arrays, shapes, dtype, range and a SHA-256
+checksum); a file that fails any check is regenerated, never trusted.
 """
 
 from __future__ import annotations
@@ -100,9 +100,8 @@ def worst_prefix_rho(points: np.ndarray) -> float:
     ``inf`` when there are fewer than 4."""
     from .stats import rho
 
-    ks = [1 << k for k in range(2, len(points).bit_length()) if 1 << k <= len(points)]
-    return min((rho(points[:k].astype(np.float64), tiling=True)[0] for k in ks),
-               default=math.inf)
+    return min((rho(points[:1 << k].astype(np.float64), tiling=True)[0]
+                for k in range(2, len(points).bit_length())), default=math.inf)
 
 
 def _progressive(rng: np.random.Generator, count: int, n: int, m: int, dim: int,
@@ -128,12 +127,13 @@ def generate(sample_count: int, *, seed: int = 0, mode: str = "union2d",
     """
     check_parameters(sample_count, mode, ratio)
     n, m = sample_count, candidate_count(sample_count, ratio)
-    rng = np.random.default_rng(
-        [seed & 0xFFFFFFFF, n, MODES.index(mode), round(ratio * 1000)])
-    pairs = _progressive(rng, PAIR_SETS, n, m, 2)
+    rng = np.random.default_rng([seed & 0xFFFFFFFF, n, MODES.index(mode), round(ratio * 1000)])
     if mode == "joint":
         joint = _progressive(rng, 1, n, m, 2 * JOINT_PAIRS, beta=JOINT_BETA)[0]
-        pairs[:JOINT_PAIRS] = joint.reshape(n, JOINT_PAIRS, 2).transpose(1, 0, 2)
+        pairs = np.concatenate([joint.reshape(n, JOINT_PAIRS, 2).transpose(1, 0, 2),
+                                _progressive(rng, PAIR_SETS - JOINT_PAIRS, n, m, 2)])
+    else:
+        pairs = _progressive(rng, PAIR_SETS, n, m, 2)
     singles = _progressive(rng, SINGLE_SETS, n, m, 1)[..., 0]
     return SetFamily(n, seed, mode, float(ratio), np.ascontiguousarray(pairs),
                      np.ascontiguousarray(singles))
