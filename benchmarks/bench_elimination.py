@@ -1,0 +1,17 @@
+"""Benchmark of weighted sample elimination (issue 2, section 5): the same as
+``python -m sampler bench``.
+
+Cases (each in a fresh process, kernels compiled first, best of a few runs; peak RSS from
+ru_maxrss, which also sees numba's allocations): 2D tiled 100K from 300K, 1M from 3M, 6D untiled
+10K from 30K, and 4096 independent progressive 2D sets of 64 from 320 in one batched call; plus
+scipy's cKDTree build + query_pairs(2 r_max) on 300K points as the machine-speed yardstick.
+
+    python benchmarks/bench_elimination.py [--quick] [--out table.md] [--json raw.json]
+"""
+
+import sys
+
+from sampler.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main(["bench", *sys.argv[1:]]))
