@@ -39,8 +39,8 @@ sample number, which is what the scalar variants' per-pixel loop needs; Mitsuba'
 rendering (an integrator's ``samples_per_pass`` below the spp) lays lanes out differently, so it
 raises a ``RuntimeError`` instead of producing wrong samples.
 
-Only Dr.Jit arrays held directly by the sampler (``key``, ``index``, the two dimension
-counters) are traversed by Dr.Jit, which makes them symbolic loop state of the ``path``
+Only the Dr.Jit arrays held directly by the sampler (``m_pixel_key``, ``m_key``, ``m_sample``
+and the dimension counters ``m_dim1``, ``m_dim2``) are traversed by Dr.Jit, which makes them symbolic loop state of the ``path``
 integrator; the set tables live in a plain holder object that Dr.Jit does not traverse. The
 seed is made opaque, so a new seed does not recompile kernels.
 """
@@ -248,7 +248,7 @@ class EliminationSamplerBase:
             if len(sizes) > 1 and 1 not in sizes:
                 raise ValueError(f"seed_lanes(): 'pixel' ({dr.width(pixel)} lanes) and "
                                  f"'sample' ({dr.width(sample)} lanes) differ in size")
-            seed = mi.UInt32(seed)
+            seed = mi.UInt32(seed & _MASK32 if isinstance(seed, int) else seed)
             dr.make_opaque(seed)
         else:
             seed, pixel, sample = int(seed) & _MASK32, int(pixel), int(sample)
