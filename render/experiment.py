@@ -10,9 +10,9 @@ Runs, all on the same scene and resolution:
   threshold: the paper's control, where the error estimate should fail;
 - ``adaptive_independent``, ``adaptive_ldsampler``: the adaptive loop with Mitsuba's samplers.
 
-Each render runs once cold (kernels compiled on first use) and then ``WARM_REPEATS`` times;
-``seconds`` is the fastest warm run (the machine is shared, so the minimum is the least noisy
-estimate of the cost), ``seconds_cold`` the first one.
+Each render runs once cold (kernels compiled on first use), then ``WARM_REPEATS`` more times,
+interleaved with the other renders; ``seconds`` is the fastest warm run (the machine is
+shared, so the minimum is the least noisy estimate of the cost), ``seconds_cold`` the first.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,14 +30,14 @@ import numpy as np
 from tqdm import tqdm
 
 from . import images, metrics, scenes
-from .adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, AdaptiveResult, adaptive, check_levels
+from .adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, adaptive, check_levels
 
 #: Samples per pixel of the reference (the issue asks for at least 4096).
 REFERENCE_SPP = 4096
 #: Reference samples per pixel rendered in one ``mi.render`` call (bounds the wavefront).
 REFERENCE_CHUNK = 256
-#: Warm repetitions after the cold run of every timed render.
-WARM_REPEATS = 2
+#: Warm rounds (over all timed renders) after their cold runs.
+WARM_REPEATS = 5
 
 #: Sampler plugin of every adaptive run.
 ADAPTIVE_RUNS = {
@@ -46,8 +47,9 @@ ADAPTIVE_RUNS = {
     "adaptive_ldsampler": {"type": "ldsampler"},
 }
 RUN_NAMES = ("reference", "uniform", *ADAPTIVE_RUNS)
-#: Fields of every run in ``summary.json``.
-RUN_FIELDS = ("samples", "seconds", "seconds_cold", "relmse", "flip", "missed")
+#: Fields of every run in ``summary.json``: the issue's, plus ``flip_8bit`` (FLIP on the
+#: 8-bit PNG previews, for comparison with ``flip``, taken before rounding).
+RUN_FIELDS = ("samples", "seconds", "seconds_cold", "relmse", "flip", "missed", "flip_8bit")
 #: Error heat maps span [0, ERROR_MAP_RANGE * threshold]: bright means far above the threshold.
 ERROR_MAP_RANGE = 4.0
 
@@ -99,30 +101,28 @@ def reference(xml: str, name: str, *, res: int, spp: int, cache: Path) -> Run:
     return Run(image, np.full((res, res), chunks * REFERENCE_CHUNK), seconds, seconds)
 
 
-def uniform(scene: mi.Scene, *, max_spp: int, seed: int) -> Run:
-    """Plain ``mi.render`` with all ``max_spp`` samples in every pixel."""
-    times, image = [], None
-    for _ in tqdm(range(1 + WARM_REPEATS), desc="uniform", unit="render"):
-        t0 = time.perf_counter()
-        image = np.asarray(mi.render(scene, spp=max_spp, seed=seed), dtype=np.float32)
-        times.append(time.perf_counter() - t0)
-    return Run(image, np.full(image.shape[:2], max_spp), min(times[1:]), times[0])
+def timed_runs(renders: dict[str, Callable[[Callable | None], tuple]]) -> dict[str, Run]:
+    """Run every render once cold (with its progress bar), then time them warm.
 
-
-def adaptive_run(name: str, scene: mi.Scene, sampler: mi.Sampler, *, threshold: float,
-                 max_spp: int, min_spp: int, estimator: str, seed: int) -> Run:
-    """:func:`render.adaptive` with ``sampler``, cold then warm, with a progress bar."""
-    levels = int(math.log2(max_spp // min_spp)) + 1
-    results: list[AdaptiveResult] = []
-    with tqdm(total=(1 + WARM_REPEATS) * levels, desc=name, unit="level") as bar:
-        for _ in range(1 + WARM_REPEATS):
-            result = adaptive(scene, threshold=threshold, max_spp=max_spp, min_spp=min_spp,
-                              estimator=estimator, seed=seed, sampler=sampler,
-                              callback=lambda *_: bar.update())
-            bar.update(levels * (len(results) + 1) - bar.n)  # levels skipped by early stops
-            results.append(result)
-    return Run(results[-1].image, results[-1].spp, min(r.seconds for r in results[1:]),
-               results[0].seconds)
+    ``renders[name](progress)`` renders and returns ``(image, spp)``; ``progress`` is a
+    per-level callback or None. The warm runs are interleaved, ``WARM_REPEATS`` rounds over
+    all renders, and each keeps its fastest: on a shared machine a slow spell then hits
+    every configuration alike instead of one of them.
+    """
+    cold: dict[str, tuple] = {}
+    for name, render_fn in renders.items():
+        with tqdm(desc=name, unit="level") as bar:
+            t0 = time.perf_counter()
+            image, spp = render_fn(lambda *_: bar.update())
+            cold[name] = (image, spp, time.perf_counter() - t0)
+    best = {name: math.inf for name in renders}
+    for _ in tqdm(range(WARM_REPEATS), desc="warm timing", unit="round"):
+        for name, render_fn in renders.items():
+            t0 = time.perf_counter()
+            render_fn(None)
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return {name: Run(image, spp, best[name], seconds) for name, (image, spp, seconds)
+            in cold.items()}
 
 
 def scores(run: Run, ref: np.ndarray, *, max_spp: int, threshold: float) -> dict:
@@ -134,6 +134,7 @@ def scores(run: Run, ref: np.ndarray, *, max_spp: int, threshold: float) -> dict
         "relmse": metrics.relmse(run.image, ref),
         "flip": metrics.flip(run.image, ref),
         "missed": metrics.missed(run.image, ref, run.spp, max_spp=max_spp, threshold=threshold),
+        "flip_8bit": metrics.flip(run.image, ref, rounded=True),
     }
 
 
@@ -181,14 +182,15 @@ def table(summary: dict) -> str:
     """Markdown table of a summary, with each run's ratios to ``uniform``."""
     runs, base = summary["runs"], summary["runs"]["uniform"]
     rows = ["| run | samples | % of uniform | seconds (warm) | % of uniform | seconds (cold) "
-            "| relMSE | x uniform | FLIP | x uniform | missed |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+            "| relMSE | x uniform | FLIP | x uniform | missed | FLIP 8-bit | x uniform |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, r in runs.items():
         rows.append(
             f"| {name} | {r['samples']:,} | {100 * r['samples'] / base['samples']:.1f} "
             f"| {r['seconds']:.3f} | {100 * r['seconds'] / base['seconds']:.1f} "
             f"| {r['seconds_cold']:.3f} | {r['relmse']:.5f} | {r['relmse'] / base['relmse']:.3f} "
-            f"| {r['flip']:.4f} | {r['flip'] / base['flip']:.3f} | {100 * r['missed']:.2f}% |")
+            f"| {r['flip']:.4f} | {r['flip'] / base['flip']:.3f} | {100 * r['missed']:.2f}% "
+            f"| {r['flip_8bit']:.4f} | {r['flip_8bit'] / base['flip_8bit']:.3f} |")
     return "\n".join(rows) + "\n"
 
 
@@ -202,9 +204,11 @@ def readme(summary: dict, *, estimator: str, min_spp: int, reference_spp: int) -
         f"{s['resolution']}\n\n"
         f"Threshold {s['threshold']} on the `{estimator}` estimate of the relative error, "
         f"{min_spp} to {s['max_spp']} samples per pixel in power-of-two levels; reference: "
-        f"`independent`, {reference_spp} spp. `seconds` is the fastest warm run, "
-        f"`missed` the share of all pixels that stopped early with a true relative error above "
-        f"the threshold. Made by `python -m render experiment --scene {s['scene']} --res "
+        f"`independent`, {reference_spp} spp. `seconds` is the fastest of {WARM_REPEATS} warm "
+        f"runs, `missed` the share of all pixels that stopped early with a true relative error "
+        f"above the threshold. FLIP (LDR) compares the sRGB previews before 8-bit rounding; "
+        f"`FLIP 8-bit` compares the PNG files, where rounding adds contour lines in smooth "
+        f"gradients. Made by `python -m render experiment --scene {s['scene']} --res "
         f"{s['resolution']}`.\n\n"
         f"{table(s)}\n"
         f"Samples per pixel (top) and true relative error (bottom, 0 to "
@@ -235,12 +239,26 @@ def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: in
     runs = {"reference": reference(xml, name, res=res, spp=reference_spp, cache=out / "cache")}
     scene_obj = scenes.load(scenes.with_sampler(xml, ADAPTIVE_RUNS["adaptive_ordered"]),
                             res=res, spp=max_spp)
-    runs["uniform"] = uniform(scene_obj, max_spp=max_spp, seed=seed)
-    for run_name, plugin in ADAPTIVE_RUNS.items():
+
+    def uniform(progress: Callable | None) -> tuple:
+        image = np.asarray(mi.render(scene_obj, spp=max_spp, seed=seed), dtype=np.float32)
+        if progress is not None:
+            progress()
+        return image, np.full(image.shape[:2], max_spp)
+
+    def adaptive_with(plugin: dict) -> Callable:
         plugin_sampler = mi.load_dict({**plugin, "sample_count": max_spp})
-        runs[run_name] = adaptive_run(run_name, scene_obj, plugin_sampler, threshold=threshold,
-                                      max_spp=max_spp, min_spp=min_spp, estimator=estimator,
-                                      seed=seed)
+
+        def run(progress: Callable | None) -> tuple:
+            result = adaptive(scene_obj, threshold=threshold, max_spp=max_spp, min_spp=min_spp,
+                              estimator=estimator, seed=seed, sampler=plugin_sampler,
+                              callback=progress)
+            return result.image, result.spp
+        return run
+
+    renders = {"uniform": uniform,
+               **{name: adaptive_with(plugin) for name, plugin in ADAPTIVE_RUNS.items()}}
+    runs.update(timed_runs(renders))
     dr.flush_malloc_cache()
 
     ref = runs["reference"].image

@@ -30,11 +30,15 @@ def luminance(image: np.ndarray) -> np.ndarray:
     return image.astype(np.float64) @ LUMINANCE
 
 
-def to_srgb8(image: np.ndarray) -> np.ndarray:
-    """8-bit sRGB preview of a linear RGB image (clipped to [0, 1], sRGB transfer curve)."""
+def to_srgb(image: np.ndarray) -> np.ndarray:
+    """sRGB preview of a linear RGB image: clipped to [0, 1], sRGB transfer curve, float32."""
     x = np.clip(np.nan_to_num(image.astype(np.float64)), 0.0, 1.0)
-    srgb = np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
-    return np.round(srgb * 255.0).astype(np.uint8)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055).astype(np.float32)
+
+
+def to_srgb8(image: np.ndarray) -> np.ndarray:
+    """The preview rounded to 8 bits (what the PNG files hold)."""
+    return np.round(to_srgb(image) * 255.0).astype(np.uint8)
 
 
 @contextlib.contextmanager

@@ -1,7 +1,10 @@
 """Image error metrics of the experiment, all against a high-spp reference.
 
 - relMSE (per channel, averaged): ``mean((x - r)^2 / (r^2 + 1e-2))``;
-- mean LDR-FLIP (``flip-evaluator``) between the sRGB previews;
+- mean LDR-FLIP (``flip-evaluator``) between the sRGB previews, taken before their 8-bit
+  rounding: in smooth gradients rounding alone draws contour lines wherever two images fall
+  on either side of a step, which FLIP counts although no render error is visible (it would
+  weigh errors below 1/255, where uniform and adaptive differ least, the most);
 - the true per-pixel relative error of the luminance, ``|Y - Y_ref| / sqrt(Y_ref^2 + eps^2)``, with
   the estimators' ``eps`` (:data:`render.estimators.EPSILON`), and from it the fraction of
   *missed* pixels: stopped before ``max_spp`` although their true error exceeds the threshold.
@@ -13,7 +16,7 @@ import flip_evaluator
 import numpy as np
 
 from .estimators import EPSILON
-from .images import luminance, to_srgb8
+from .images import luminance, to_srgb, to_srgb8
 
 #: Offset of relMSE's denominator (as in Rousselle et al. 2011 and most later work).
 RELMSE_EPSILON = EPSILON**2
@@ -25,11 +28,14 @@ def relmse(image: np.ndarray, reference: np.ndarray) -> float:
     return float(np.mean(diff * diff / (reference.astype(np.float64) ** 2 + RELMSE_EPSILON)))
 
 
-def flip(image: np.ndarray, reference: np.ndarray) -> float:
-    """Mean LDR-FLIP between the 8-bit sRGB previews of two linear images."""
-    test = to_srgb8(image).astype(np.float32) / 255.0
-    ref = to_srgb8(reference).astype(np.float32) / 255.0
-    _, mean, _ = flip_evaluator.evaluate(ref, test, "LDR", applyMagma=False)
+def flip(image: np.ndarray, reference: np.ndarray, *, rounded: bool = False) -> float:
+    """Mean LDR-FLIP between the sRGB previews of two linear images.
+
+    ``rounded=True`` compares the 8-bit previews (the PNG files) instead.
+    """
+    preview = (lambda x: to_srgb8(x).astype(np.float32) / 255.0) if rounded else to_srgb
+    _, mean, _ = flip_evaluator.evaluate(preview(reference), preview(image), "LDR",
+                                         applyMagma=False)
     return float(mean)
 
 

@@ -40,13 +40,21 @@
         <emitter type="area"><rgb name="radiance" value="1220"/></emitter>
     </shape>
 
-    <!-- Sky: a constant background seen only by camera rays (sampling weight 0: the
-         direct integrator never picks it, so the scene is lit by the sphere light alone).
-         Flat and noise-free however few samples a pixel takes. -->
-    <emitter type="constant">
-        <rgb name="radiance" value="0.42, 0.55, 0.75"/>
-        <float name="sampling_weight" value="0"/>
-    </emitter>
+    <!-- Backdrop: an evenly glowing panel behind the table, like a studio's lit backdrop.
+         Its emitter has sampling weight 0, so the direct integrator never picks it as a
+         light: it only shows where camera rays hit it, flat and noise-free however few
+         samples a pixel takes (its black BSDF still gets a light sample, as any surface). -->
+    <shape type="rectangle" id="backdrop">
+        <transform name="to_world">
+            <scale value="14"/>
+            <translate z="-5.5"/>
+        </transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>
+        <emitter type="area">
+            <rgb name="radiance" value="0.42, 0.55, 0.75"/>
+            <float name="sampling_weight" value="0"/>
+        </emitter>
+    </shape>
 
     <!-- Table top: plain and smoothly lit; its far edge is blurred by the lens. -->
     <shape type="rectangle" id="table">
