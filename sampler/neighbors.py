@@ -109,17 +109,6 @@ def _decode_cell(c, per_set, ncell, coord):
 
 
 @njit(cache=True, inline="always")
-def _next_cell(coord, ncell):
-    """Advance cell coordinates by one (odometer); True when they wrap to the next set."""
-    for g in range(ncell.shape[0] - 1, -1, -1):
-        coord[g] += 1
-        if coord[g] < ncell[g]:
-            return False
-        coord[g] = 0
-    return True
-
-
-@njit(cache=True, inline="always")
 def _stencil_cells(base, coord, ncell, offsets, tiling, cells):
     """The 3**G cells around the cell at coord (-1 where the stencil leaves an untiled box).
     No integer division: this runs for every cell."""
@@ -149,10 +138,12 @@ def _stencil_offsets(ng):
 
 
 @njit(cache=True)
-def _grid_cells_range(c0, c1, xs, extent, tiling, d2_max, ncell, start, counts, indptr, nbr,
-                      quantized, dist, default, d_max, d_min, alpha, scale, fill):
-    """Count (fill=False) or store (fill=True) the neighbours of the samples in cells c0..c1-1
-    (xs sorted by cell, ``start`` the cells' offsets)."""
+def _grid_half_range(a0, a1, cell_list, xs, extent, tiling, d2_max, ncell, start, counts,
+                     cursor, nbr, quantized, dist, default, d_max, d_min, alpha, scale, fill):
+    """Every pair within d_max among the samples of cells cell_list[a0:a1] and their stencils,
+    each unordered pair once (cell pairs c <= nc): counted in both rows (fill=False) or stored
+    in both rows at their cursors (fill=True). xs is sorted by cell, start the cell offsets.
+    Writes touch the rows of the stencil's cells only."""
     ng = ncell.shape[0]
     per_set = 1
     for g in range(ng):
@@ -160,86 +151,134 @@ def _grid_cells_range(c0, c1, xs, extent, tiling, d2_max, ncell, start, counts, 
     offsets = _stencil_offsets(ng)
     cells = np.empty(offsets.shape[0], np.int64)
     coord = np.empty(ng, np.int64)
-    base = _decode_cell(c0, per_set, ncell, coord)
-    for c in range(c0, c1):
-        if c > c0 and _next_cell(coord, ncell):
-            base += per_set
+    for a in range(a0, a1):
+        c = cell_list[a]
         if start[c] == start[c + 1]:
             continue
+        base = _decode_cell(c, per_set, ncell, coord)
         _stencil_cells(base, coord, ncell, offsets, tiling, cells)
-        for p in range(start[c], start[c + 1]):
-            pos = indptr[p] if fill else 0
-            cnt = 0
-            for s in range(cells.shape[0]):
-                if cells[s] < 0:
-                    continue
-                for q in range(start[cells[s]], start[cells[s] + 1]):
-                    if q != p and _distance2(xs, p, q, extent, tiling) <= d2_max:
+        sc = scale[c // per_set]
+        for nc in cells:
+            if nc < c:  # each pair of cells once (the stencil relation is symmetric)
+                continue
+            for p in range(start[c], start[c + 1]):
+                for q in range(p + 1 if nc == c else start[nc], start[nc + 1]):
+                    d2 = _distance2(xs, p, q, extent, tiling)
+                    if d2 <= d2_max:
                         if fill:
-                            d = math.sqrt(_distance2(xs, p, q, extent, tiling))
-                            _store(pos, q, d, nbr, quantized, dist, default, d_max, d_min,
-                                   alpha, scale[c // per_set])
-                            pos += 1
-                        cnt += 1
-            if not fill:
-                counts[p] = cnt
+                            d = math.sqrt(d2)
+                            _store(cursor[p], q, d, nbr, quantized, dist, default, d_max, d_min,
+                                   alpha, sc)
+                            cursor[p] += 1
+                            _store(cursor[q], p, d, nbr, quantized, dist, default, d_max, d_min,
+                                   alpha, sc)
+                            cursor[q] += 1
+                        else:
+                            counts[p] += 1
+                            counts[q] += 1
 
 
 @njit(cache=True, parallel=True)
-def _grid_pass(xs, extent, tiling, d2_max, ncell, start, counts, indptr, nbr, quantized, dist,
-               default, d_max, d_min, alpha, scale, fill, chunks):
-    """:func:`_grid_cells_range` over all cells, in ``chunks`` parallel chunks."""
-    n_cells = start.shape[0] - 1
-    chunks = min(n_cells, chunks)
-    for k in prange(chunks):
-        _grid_cells_range(k * n_cells // chunks, (k + 1) * n_cells // chunks, xs, extent,
-                          tiling, d2_max, ncell, start, counts, indptr, nbr, quantized, dist,
-                          default, d_max, d_min, alpha, scale, fill)
+def _grid_half_pass(cell_list, class_start, xs, extent, tiling, d2_max, ncell, start, counts,
+                    cursor, nbr, quantized, dist, default, d_max, d_min, alpha, scale, fill,
+                    chunks):
+    """:func:`_grid_half_range` over all cells, one colour class at a time: cells of a class
+    are 3 or more cells apart, so their stencils are disjoint and the parallel chunks of a
+    class never write the same row."""
+    for k in range(class_start.shape[0] - 1):
+        a0, a1 = class_start[k], class_start[k + 1]
+        n = a1 - a0
+        parts = min(n, chunks)
+        for j in prange(parts):
+            _grid_half_range(a0 + j * n // parts, a0 + (j + 1) * n // parts, cell_list, xs,
+                             extent, tiling, d2_max, ncell, start, counts, cursor, nbr,
+                             quantized, dist, default, d_max, d_min, alpha, scale, fill)
+
+
+def colour_classes(ncell: np.ndarray, n_sets: int):
+    """Cells grouped so that two cells of a group are >= 3 cells apart on some axis, also
+    across a tiled box's faces: colour coord % 3 per axis, with the last ncell % 3 cells of an
+    axis in colours of their own. Returns (cells ordered by group, group offsets)."""
+    per_axis = []
+    for n in ncell:
+        coord = np.arange(n)
+        full = 3 * (n // 3)
+        per_axis.append(np.where(coord < full, coord % 3, 3 + coord - full))
+    colours = np.zeros(int(np.prod(ncell)), np.int64)
+    for g, colour in enumerate(per_axis):  # row-major cell ids, axis 0 slowest
+        colours = colours * 5 + np.broadcast_to(
+            colour.reshape([-1 if a == g else 1 for a in range(len(ncell))]), tuple(ncell)
+        ).ravel()
+    colours = np.tile(colours, n_sets)
+    order = np.argsort(colours, kind="stable")
+    class_start = np.searchsorted(colours[order], np.unique(colours), side="left")
+    return order, np.append(class_start, len(order)).astype(np.int64)
 
 
 @njit(cache=True)
-def _sweep_range(p0, p1, key0, xs, set_size, extent, tiling, d2_max, d_max, counts, indptr,
+def _window_squared_distances(xt, p, q0, q1, extent, tiling, buf):
+    """buf[:q1-q0] = squared distances from p to q0..q1-1, axis by axis over the transposed
+    coordinates xt (D, n): the loop over q vectorizes; same floats as _distance2."""
+    m = q1 - q0
+    buf[:m] = 0.0
+    for ax in range(xt.shape[0]):
+        row = xt[ax]
+        xp = row[p]
+        span = extent[ax]
+        for k in range(m):
+            t = abs(xp - row[q0 + k])
+            if tiling:
+                t = min(t, span - t)
+            buf[k] += t * t
+
+
+@njit(cache=True)
+def _sweep_range(p0, p1, key0, xt, set_size, extent, tiling, d2_max, d_max, counts, indptr,
                  nbr, dist, fill):
     """Pairs (p, q), q after p along x_0 (circularly when tiling), for p in p0..p1-1; the
-    samples are sorted by key0 within each set."""
+    samples are sorted by key0 within each set, xt (D, n) their coordinates transposed."""
     span0 = extent[0]
+    reach = d_max * _CELL_SLACK
     # With 2 d_max >= L_0 the circular x_0 window covers the whole set: then visit each pair
     # once, from its first sample in sorted order.
-    whole = tiling and 2.0 * d_max * _CELL_SLACK >= span0
+    whole = tiling and 2.0 * reach >= span0
+    buf = np.empty(set_size, np.float64)
     for p in range(p0, p1):
-        last = (p // set_size + 1) * set_size
+        first = (p // set_size) * set_size
+        last = first + set_size
+        keys = key0[first:last]
+        if whole:
+            end, wrap_end = last, first
+        else:
+            end = first + np.searchsorted(keys, key0[p] + reach, side="right")
+            wrap_end = first
+            if tiling:  # the window continues past L_0 at the start of the set
+                wrap_end = first + np.searchsorted(keys, key0[p] + reach - span0, side="right")
         cnt = 0
         pos = indptr[p] if fill else 0
-        for step in range(1, set_size):
-            q = p + step
-            wrapped = q >= last
-            if wrapped:
-                if not tiling or whole:
-                    break
-                q -= set_size
-            if not whole:
-                gap = key0[q] - key0[p] + (span0 if wrapped else 0.0)
-                if gap > d_max * _CELL_SLACK:
-                    break
-            d2 = _distance2(xs, p, q, extent, tiling)
-            if d2 <= d2_max:
-                if fill:
-                    nbr[pos] = q
-                    dist[pos] = math.sqrt(d2)
-                    pos += 1
-                cnt += 1
+        for q0, q1 in ((p + 1, end), (first, min(wrap_end, p))):
+            if q1 <= q0:
+                continue
+            _window_squared_distances(xt, p, q0, q1, extent, tiling, buf)
+            for k in range(q1 - q0):
+                if buf[k] <= d2_max:
+                    if fill:
+                        nbr[pos] = q0 + k
+                        dist[pos] = math.sqrt(buf[k])
+                        pos += 1
+                    cnt += 1
         if not fill:
             counts[p] = cnt
 
 
 @njit(cache=True, parallel=True)
-def _sweep_half(key0, xs, set_size, extent, tiling, d2_max, d_max, counts, indptr, nbr, dist,
+def _sweep_half(key0, xt, set_size, extent, tiling, d2_max, d_max, counts, indptr, nbr, dist,
                 fill, chunks):
     """:func:`_sweep_range` over all samples, in ``chunks`` parallel chunks."""
-    n = xs.shape[0]
+    n = xt.shape[1]
     chunks = min(n, chunks)
     for k in prange(chunks):
-        _sweep_range(k * n // chunks, (k + 1) * n // chunks, key0, xs, set_size, extent, tiling,
+        _sweep_range(k * n // chunks, (k + 1) * n // chunks, key0, xt, set_size, extent, tiling,
                      d2_max, d_max, counts, indptr, nbr, dist, fill)
 
 
@@ -310,22 +349,11 @@ def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np
         scale = np.ones(n_sets)
     axes, ncell = grid_layout(extent, d_max, set_size)
     if axes.size:
-        width = extent[axes] / ncell
-        start, perm = _grid_sort(x, set_size, lo[axes], width, ncell, axes)
-        xs = x[perm]
-        counts = np.empty(n, np.int64)
-        empty_i, empty_f = np.empty(0, np.int32), np.empty(0, np.float64)
-        args = (xs, extent, tiling, squared_threshold(d_max), ncell, start)
-        _grid_pass(*args, counts, counts, empty_i, empty_i, empty_f, default, d_max, d_min,
-                   alpha, scale, False, parallel_chunks())
-        indptr = np.zeros(n + 1, np.int64)
-        np.cumsum(counts, out=indptr[1:])
-        del counts
-        nbr = np.empty(indptr[-1], np.int32)
-        quantized = np.empty(indptr[-1] if default else 0, np.int32)
-        dist = np.empty(0 if default else indptr[-1], np.float64)
-        _grid_pass(*args, indptr, indptr, nbr, quantized, dist, default, d_max, d_min, alpha,
-                   scale, True, parallel_chunks())
+        start, perm = _grid_sort(x, set_size, lo[axes], extent[axes] / ncell, ncell, axes)
+        cell_list, class_start = colour_classes(ncell, n_sets)
+        indptr, nbr, quantized, dist = _grid_graph(
+            x[perm], cell_list, class_start, extent, tiling, squared_threshold(d_max), ncell,
+            start, default, d_max, d_min, alpha, scale, parallel_chunks())
         return perm, indptr, nbr, quantized, dist
     # Sweep: sort every set by x_0 relative to lo (in [0, L_0] when tiling); distances come
     # from the original coordinates, the shifted ones only bound the window.
@@ -333,17 +361,17 @@ def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np
     local = np.argsort(key, axis=1, kind="stable")
     perm = (local + (np.arange(n_sets) * set_size)[:, None]).ravel()
     key0 = key.ravel()[perm]
-    xs = x[perm]
+    xt = np.ascontiguousarray(x[perm].T)
     counts = np.empty(n, np.int64)
     empty_i, empty_f = np.empty(0, np.int64), np.empty(0, np.float64)
     d2_max = squared_threshold(d_max)
-    _sweep_half(key0, xs, set_size, extent, tiling, d2_max, d_max, counts, counts, empty_i,
+    _sweep_half(key0, xt, set_size, extent, tiling, d2_max, d_max, counts, counts, empty_i,
                 empty_f, False, parallel_chunks())
     half_ptr = np.zeros(n + 1, np.int64)
     np.cumsum(counts, out=half_ptr[1:])
     half_nbr = np.empty(half_ptr[-1], np.int64)
     half_dist = np.empty(half_ptr[-1], np.float64)
-    _sweep_half(key0, xs, set_size, extent, tiling, d2_max, d_max, counts, half_ptr, half_nbr,
+    _sweep_half(key0, xt, set_size, extent, tiling, d2_max, d_max, counts, half_ptr, half_nbr,
                 half_dist, True, parallel_chunks())
     indptr, nbr, quantized, dist = _symmetrize(set_size, half_ptr, half_nbr, half_dist,
                                                default, d_max, d_min, alpha, scale)
@@ -361,20 +389,24 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell, 
     empty_i = np.empty(0, np.int32)
     empty_f = np.empty(0, np.float64)
     if axes.shape[0] > 0:
-        return _set_grid_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell,
-                               axes)
+        start, perm = _grid_sort(x, s, lo[axes], extent[axes] / ncell, ncell, axes)
+        n_cells = start.shape[0] - 1
+        indptr, nbr, quantized, _ = _grid_graph(
+            x[perm], np.arange(n_cells), np.array([0, n_cells]), extent, tiling, d2_max, ncell,
+            start, True, d_max, d_min, alpha, scales, 0)
+        return perm, indptr, nbr, quantized
     key = x[:, 0] - lo[0]
     perm = np.argsort(key, kind="mergesort")
     key0 = key[perm]
-    xs = x[perm]
+    xt = np.ascontiguousarray(x[perm].T)
     empty_l = np.empty(0, np.int64)
-    _sweep_range(0, s, key0, xs, s, extent, tiling, d2_max, d_max, counts, counts, empty_l,
+    _sweep_range(0, s, key0, xt, s, extent, tiling, d2_max, d_max, counts, counts, empty_l,
                  empty_f, False)
     half_ptr = np.zeros(s + 1, np.int64)
     half_ptr[1:] = np.cumsum(counts)
     half_nbr = np.empty(half_ptr[s], np.int64)
     half_dist = np.empty(half_ptr[s], np.float64)
-    _sweep_range(0, s, key0, xs, s, extent, tiling, d2_max, d_max, counts, half_ptr, half_nbr,
+    _sweep_range(0, s, key0, xt, s, extent, tiling, d2_max, d_max, counts, half_ptr, half_nbr,
                  half_dist, True)
     indptr, nbr, quantized, _ = _symmetrize(s, half_ptr, half_nbr, half_dist, True, d_max, d_min,
                                             alpha, scales)
@@ -382,56 +414,30 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell, 
 
 
 @njit(cache=True)
-def _set_grid_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell, axes):
-    """:func:`set_graph` by the grid, serially: each unordered pair is tested once and stored
-    in both rows, first into rows sized by their candidate counts, then compacted."""
-    s = x.shape[0]
-    start, perm = _grid_sort(x, s, lo[axes], extent[axes] / ncell, ncell, axes)
-    xs = x[perm]
-    n_cells = start.shape[0] - 1
-    offsets = _stencil_offsets(ncell.shape[0])
-    cells = np.empty(offsets.shape[0], np.int64)
-    coord = np.zeros(ncell.shape[0], np.int64)
-    neighbors = np.empty((n_cells, offsets.shape[0]), np.int64)
-    for c in range(n_cells):
-        _stencil_cells(0, coord, ncell, offsets, tiling, neighbors[c])
-        _next_cell(coord, ncell)
-    cap = np.zeros(s + 1, np.int64)  # row p's slots: cap[p] .. cap[p + 1]
-    for c in range(n_cells):
-        cells = neighbors[c]
-        around = 0
-        for nc in cells:
-            if nc >= 0:
-                around += start[nc + 1] - start[nc]
-        for p in range(start[c], start[c + 1]):
-            cap[p + 1] = around - 1
-    for p in range(s):
-        cap[p + 1] += cap[p]
-    cursor = cap[:-1].copy()
-    nbr_slots = np.empty(cap[s], np.int32)
-    q_slots = np.empty(cap[s], np.int32)
-    for c in range(n_cells):
-        for nc in neighbors[c]:
-            if nc < c:  # each pair of cells once (the stencil relation is symmetric)
-                continue
-            for p in range(start[c], start[c + 1]):
-                for q in range(p + 1 if nc == c else start[nc], start[nc + 1]):
-                    d2 = _distance2(xs, p, q, extent, tiling)
-                    if d2 <= d2_max:
-                        v = np.int32(np.rint(default_weight_scalar(math.sqrt(d2), d_max, d_min,
-                                                                   alpha) * scale))
-                        nbr_slots[cursor[p]] = q
-                        q_slots[cursor[p]] = v
-                        cursor[p] += 1
-                        nbr_slots[cursor[q]] = p
-                        q_slots[cursor[q]] = v
-                        cursor[q] += 1
-    indptr = np.zeros(s + 1, np.int64)
-    for p in range(s):
-        indptr[p + 1] = indptr[p] + cursor[p] - cap[p]
-    nbr = np.empty(indptr[s], np.int32)
-    quantized = np.empty(indptr[s], np.int32)
-    for p in range(s):
-        nbr[indptr[p]:indptr[p + 1]] = nbr_slots[cap[p]:cursor[p]]
-        quantized[indptr[p]:indptr[p + 1]] = q_slots[cap[p]:cursor[p]]
-    return perm, indptr, nbr, quantized
+def _grid_graph(xs, cell_list, class_start, extent, tiling, d2_max, ncell, start, default, d_max,
+                d_min, alpha, scale, chunks):
+    """CSR of the grid's half pairs in both directions: a counting pass, then a storing pass
+    (``chunks`` > 0: in parallel over colour classes, else serially)."""
+    n = xs.shape[0]
+    counts = np.zeros(n, np.int64)
+    empty_i = np.empty(0, np.int32)
+    empty_f = np.empty(0, np.float64)
+    for fill in (False, True):
+        if fill:
+            indptr = np.zeros(n + 1, np.int64)
+            indptr[1:] = np.cumsum(counts)
+            nbr = np.empty(indptr[n], np.int32)
+            quantized = np.empty(indptr[n] if default else 0, np.int32)
+            dist = np.empty(0 if default else indptr[n], np.float64)
+            cursor = indptr[:-1].copy()
+        else:
+            nbr, quantized, dist, cursor = empty_i, empty_i, empty_f, counts
+        if chunks > 0:
+            _grid_half_pass(cell_list, class_start, xs, extent, tiling, d2_max, ncell, start,
+                            counts, cursor, nbr, quantized, dist, default, d_max, d_min, alpha,
+                            scale, fill, chunks)
+        else:
+            _grid_half_range(0, cell_list.shape[0], cell_list, xs, extent, tiling, d2_max,
+                             ncell, start, counts, cursor, nbr, quantized, dist, default, d_max,
+                             d_min, alpha, scale, fill)
+    return indptr, nbr, quantized, dist
