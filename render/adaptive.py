@@ -2,15 +2,16 @@
 
 Every pixel first takes ``min_spp`` samples. After each level of ``N`` samples (a power
 of two) an estimator (:mod:`render.estimators`) predicts each pixel's relative error; the
-pixels whose estimate is at least ``threshold`` take samples ``[N, 2N)`` in the next pass,
-up to ``max_spp``. With a progressive sampler (``<sampler type="elimination">``) each
-level is a prefix of the pixel's sequence and so itself a Poisson disk set.
+pixels whose estimate is at least ``threshold``, and their neighbours within ``dilation``
+pixels (:func:`dilate`), take samples ``[N, 2N)`` in the next pass, up to ``max_spp``.
+With a progressive sampler (``<sampler type="elimination">``) each level is a prefix of
+the pixel's sequence and so itself a Poisson disk set.
 
 Cost model (Dr.Jit, LLVM or CUDA): a masked-off lane costs as much as a live one, so each
 pass traces a compacted wavefront of only the active pixels' samples, built from the list
 of active pixel indices (``dr.compress``, the one host sync per level). Pass sizes, seeds
-and sample offsets enter the kernels as opaque values, so the same two kernels (trace,
-estimate) serve every pass and every render.
+and sample offsets enter the kernels as opaque values, so the same few kernels (trace,
+estimate, dilate) serve every pass and every render.
 
 Samples are accumulated per pixel with ``dr.scatter_add`` (a box filter of one pixel, as
 Mitsuba's ``box`` rfilter gives with ``mi.render``), so a pixel's value is the plain mean

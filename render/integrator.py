@@ -4,9 +4,10 @@ It wraps one nested integrator (which computes each camera sample's radiance) an
 with :func:`render.adaptive.render_levels`, so ``mi.render(scene)`` works unchanged::
 
     <integrator type="adaptive">
-        <float name="threshold" value="0.03"/>
-        <integer name="min_spp" value="4"/>
+        <float name="threshold" value="0.0025"/>
+        <integer name="min_spp" value="8"/>
         <string name="estimator" value="difference"/>
+        <integer name="dilation" value="1"/>
         <integrator type="direct"/>
     </integrator>
 
@@ -23,8 +24,8 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .adaptive import (DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, Callback, check_levels,
-                       check_min_spp, check_threshold, render_levels)
+from .adaptive import (DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, Callback, check_dilation,
+                       check_levels, check_min_spp, check_threshold, render_levels)
 from .estimators import check_estimator
 
 
@@ -43,6 +44,8 @@ class AdaptiveIntegratorBase:
         self.threshold = float(props.get("threshold", DEFAULT_THRESHOLD))
         self.min_spp = int(props.get("min_spp", DEFAULT_MIN_SPP))
         self.estimator = check_estimator(props.get("estimator", "difference"))
+        self.dilation = int(props.get("dilation", 1))
+        check_dilation(self.dilation)
         check_min_spp(self.min_spp)
         check_threshold(self.threshold)
         self.callback: Callback | None = None
@@ -70,7 +73,7 @@ class AdaptiveIntegratorBase:
         image, spp_map, wavefronts = render_levels(
             scene, sensor, sampler, self.nested, threshold=self.threshold, max_spp=max_spp,
             min_spp=self.min_spp, estimator=self.estimator, seed=int(seed),
-            callback=self.callback)
+            dilation=self.dilation, callback=self.callback)
         if evaluate:
             dr.eval(image)
         self.last_spp = np.asarray(spp_map, dtype=np.int64).reshape(image.shape[:2])
@@ -79,7 +82,8 @@ class AdaptiveIntegratorBase:
 
     def to_string(self) -> str:
         return (f"AdaptiveIntegrator[threshold={self.threshold}, min_spp={self.min_spp}, "
-                f"estimator={self.estimator!r}, nested={self.nested}]")
+                f"estimator={self.estimator!r}, dilation={self.dilation}, "
+                f"nested={self.nested}]")
 
 
 _classes: dict[str, type] = {}
