@@ -38,9 +38,27 @@ _CELLS_PER_SAMPLE = 2  # more cells than this only costs empty-cell visits
 
 @njit(cache=True, inline="always")
 def _distance2(x, a, b, extent, tiling):
-    """Squared distance; the distance is its sqrt."""
+    """Squared distance; the distance is its sqrt. 2D and 3D are spelled out (the axis loop
+    has a run-time length): the same operations, so the same floats (0 + t*t = t*t)."""
+    dim = x.shape[1]
+    if dim == 2:
+        t0 = abs(x[a, 0] - x[b, 0])
+        t1 = abs(x[a, 1] - x[b, 1])
+        if tiling:
+            t0 = min(t0, extent[0] - t0)
+            t1 = min(t1, extent[1] - t1)
+        return t0 * t0 + t1 * t1
+    if dim == 3:
+        t0 = abs(x[a, 0] - x[b, 0])
+        t1 = abs(x[a, 1] - x[b, 1])
+        t2 = abs(x[a, 2] - x[b, 2])
+        if tiling:
+            t0 = min(t0, extent[0] - t0)
+            t1 = min(t1, extent[1] - t1)
+            t2 = min(t2, extent[2] - t2)
+        return t0 * t0 + t1 * t1 + t2 * t2
     acc = 0.0
-    for ax in range(x.shape[1]):
+    for ax in range(dim):
         t = abs(x[a, ax] - x[b, ax])
         if tiling:
             t = min(t, extent[ax] - t)
@@ -162,10 +180,11 @@ def _grid_half_range(a0, a1, cell_list, xs, extent, tiling, d2_max, ncell, start
             if nc < c:  # each pair of cells once (the stencil relation is symmetric)
                 continue
             for p in range(start[c], start[c + 1]):
-                for q in range(p + 1 if nc == c else start[nc], start[nc + 1]):
-                    d2 = _distance2(xs, p, q, extent, tiling)
-                    if d2 <= d2_max:
-                        if fill:
+                q0 = p + 1 if nc == c else start[nc]
+                if fill:
+                    for q in range(q0, start[nc + 1]):
+                        d2 = _distance2(xs, p, q, extent, tiling)
+                        if d2 <= d2_max:
                             d = math.sqrt(d2)
                             _store(cursor[p], q, d, nbr, quantized, dist, default, d_max, d_min,
                                    alpha, sc)
@@ -173,9 +192,13 @@ def _grid_half_range(a0, a1, cell_list, xs, extent, tiling, d2_max, ncell, start
                             _store(cursor[q], p, d, nbr, quantized, dist, default, d_max, d_min,
                                    alpha, sc)
                             cursor[q] += 1
-                        else:
-                            counts[p] += 1
-                            counts[q] += 1
+                else:  # branch-free: a hit is as cheap as a miss
+                    own = 0
+                    for q in range(q0, start[nc + 1]):
+                        hit = np.int64(_distance2(xs, p, q, extent, tiling) <= d2_max)
+                        own += hit
+                        counts[q] += hit
+                    counts[p] += own
 
 
 @njit(cache=True, parallel=True)
