@@ -31,7 +31,7 @@ import numpy as np
 from .estimators import check_estimator, relative_error
 
 #: The one documented threshold on the estimated relative error, used for every scene.
-DEFAULT_THRESHOLD = 0.0025
+DEFAULT_THRESHOLD = 0.0035
 #: Samples every pixel takes before the first estimate.
 DEFAULT_MIN_SPP = 8
 

@@ -37,7 +37,7 @@ REFERENCE_SPP = 4096
 #: Reference samples per pixel rendered in one ``mi.render`` call (bounds the wavefront).
 REFERENCE_CHUNK = 256
 #: Warm rounds (over all timed renders) after their cold runs.
-WARM_REPEATS = 5
+WARM_REPEATS = 7
 
 #: Sampler plugin of every adaptive run.
 ADAPTIVE_RUNS = {

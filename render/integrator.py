@@ -4,7 +4,7 @@ It wraps one nested integrator (which computes each camera sample's radiance) an
 with :func:`render.adaptive.render_levels`, so ``mi.render(scene)`` works unchanged::
 
     <integrator type="adaptive">
-        <float name="threshold" value="0.0025"/>
+        <float name="threshold" value="0.0035"/>
         <integer name="min_spp" value="8"/>
         <string name="estimator" value="difference"/>
         <integer name="dilation" value="1"/>
