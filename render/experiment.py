@@ -82,23 +82,24 @@ def reference(xml: str, name: str, *, res: int, spp: int, cache: Path) -> Run:
         try:
             seconds = json.loads(meta.read_text())["seconds"]
             image = images.read_exr(exr)
-            if image.shape == (res, res, 3) and np.isfinite(image).all():
+            if image.ndim == 3 and image.shape[2] == 3 and np.isfinite(image).all():
                 print(f"reference: cached {exr}")
-                return Run(image, np.full((res, res), spp), seconds, seconds)
+                return Run(image, np.full(image.shape[:2], spp), seconds, seconds)
         except (OSError, ValueError, KeyError, RuntimeError):
             pass  # a damaged cache entry is rendered again, not trusted
     scene = scenes.load(scenes.with_sampler(xml, {"type": "independent"}), res=res,
                         spp=REFERENCE_CHUNK)
     chunks = math.ceil(spp / REFERENCE_CHUNK)
-    total = np.zeros((res, res, 3))
+    total = 0.0
     t0 = time.perf_counter()
     for i in tqdm(range(chunks), desc="reference", unit="chunk"):
-        total += np.asarray(mi.render(scene, spp=REFERENCE_CHUNK, seed=10_000 + i))
+        total = total + np.asarray(mi.render(scene, spp=REFERENCE_CHUNK, seed=10_000 + i),
+                                   dtype=np.float64)
     seconds = time.perf_counter() - t0
     image = (total / chunks).astype(np.float32)
     images.write_exr(exr, image)
     images.write_text(meta, json.dumps({"seconds": seconds}))
-    return Run(image, np.full((res, res), chunks * REFERENCE_CHUNK), seconds, seconds)
+    return Run(image, np.full(image.shape[:2], chunks * REFERENCE_CHUNK), seconds, seconds)
 
 
 def timed_runs(renders: dict[str, Callable[[Callable | None], tuple]]) -> dict[str, Run]:
@@ -178,6 +179,10 @@ def comparison_figure(path: Path, runs: dict[str, Run], ref: np.ndarray, *, max_
     plt.close(fig)
 
 
+def _ratio(value: float, base: float) -> float:
+    return value / base if base > 0 else math.nan
+
+
 def table(summary: dict) -> str:
     """Markdown table of a summary, with each run's ratios to ``uniform``."""
     runs, base = summary["runs"], summary["runs"]["uniform"]
@@ -185,12 +190,14 @@ def table(summary: dict) -> str:
             "| relMSE | x uniform | FLIP | x uniform | missed | FLIP 8-bit | x uniform |",
             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, r in runs.items():
+        x = {k: _ratio(r[k], base[k]) for k in ("samples", "seconds", "relmse", "flip",
+                                                 "flip_8bit")}
         rows.append(
-            f"| {name} | {r['samples']:,} | {100 * r['samples'] / base['samples']:.1f} "
-            f"| {r['seconds']:.3f} | {100 * r['seconds'] / base['seconds']:.1f} "
-            f"| {r['seconds_cold']:.3f} | {r['relmse']:.5f} | {r['relmse'] / base['relmse']:.3f} "
-            f"| {r['flip']:.4f} | {r['flip'] / base['flip']:.3f} | {100 * r['missed']:.2f}% "
-            f"| {r['flip_8bit']:.4f} | {r['flip_8bit'] / base['flip_8bit']:.3f} |")
+            f"| {name} | {r['samples']:,} | {100 * x['samples']:.1f} "
+            f"| {r['seconds']:.3f} | {100 * x['seconds']:.1f} "
+            f"| {r['seconds_cold']:.3f} | {r['relmse']:.5f} | {x['relmse']:.3f} "
+            f"| {r['flip']:.4f} | {x['flip']:.3f} | {100 * r['missed']:.2f}% "
+            f"| {r['flip_8bit']:.4f} | {x['flip_8bit']:.3f} |")
     return "\n".join(rows) + "\n"
 
 

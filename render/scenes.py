@@ -61,6 +61,8 @@ def with_sampler(xml: str, plugin: dict) -> str:
     sensors = root.findall("sensor")
     if not sensors:
         raise ValueError("the scene has no <sensor>")
+    if "spp" not in {d.get("name") for d in root.iter("default")}:
+        root.insert(0, ET.Element("default", name="spp", value="64"))  # load() then sets it
     for sensor in sensors:
         for old in sensor.findall("sampler"):
             sensor.remove(old)

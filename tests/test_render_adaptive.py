@@ -161,7 +161,11 @@ def test_integrator_plugin_wraps_the_nested_integrator(scene):
     assert levels == [8, 16]
 
 
-def test_integrator_plugin_needs_one_nested_integrator():
+def test_integrator_plugin_checks_its_parameters():
     render.register()
     with pytest.raises(Exception, match="nested integrator"):
         mi.load_dict({"type": "adaptive"})
+    for name, value in [("threshold", -1.0), ("min_spp", 3), ("estimator", "guess"),
+                        ("dilation", -1)]:
+        with pytest.raises(Exception, match=name):
+            mi.load_dict({"type": "adaptive", name: value, "nested": {"type": "direct"}})
