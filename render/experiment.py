@@ -265,7 +265,7 @@ def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: in
         return run
 
     renders = {"uniform": uniform,
-               **{name: adaptive_with(plugin) for name, plugin in ADAPTIVE_RUNS.items()}}
+               **{run: adaptive_with(plugin) for run, plugin in ADAPTIVE_RUNS.items()}}
     runs.update(timed_runs(renders))
     dr.flush_malloc_cache()
 
