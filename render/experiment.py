@@ -201,7 +201,8 @@ def table(summary: dict) -> str:
     return "\n".join(rows) + "\n"
 
 
-def readme(summary: dict, *, estimator: str, min_spp: int, reference_spp: int) -> str:
+def readme(summary: dict, *, estimator: str, min_spp: int, reference_spp: int,
+           command: str) -> str:
     """The output folder's README.md: settings, table and pictures."""
     s = summary
     pics = " ".join(f"![{n}]({n}.png)" for n in ("reference", "uniform", "adaptive_ordered",
@@ -216,8 +217,7 @@ def readme(summary: dict, *, estimator: str, min_spp: int, reference_spp: int) -
         f"runs, `missed` the share of all pixels that stopped early with a true relative error "
         f"above the threshold. FLIP (LDR) compares the sRGB previews before 8-bit rounding; "
         f"`FLIP 8-bit` compares the PNG files, where rounding adds contour lines in smooth "
-        f"gradients. Made by `python -m render experiment --scene {s['scene']} --res "
-        f"{s['resolution']}`.\n\n"
+        f"gradients. Made by `{command}`.\n\n"
         f"{table(s)}\n"
         f"Samples per pixel (top) and true relative error (bottom, 0 to "
         f"{ERROR_MAP_RANGE:g}x the threshold):\n\n![spp and error maps](comparison.png)\n\n"
@@ -277,6 +277,9 @@ def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: in
         write_run_images(out, run_name, run, ref, max_spp=max_spp, threshold=threshold)
     comparison_figure(out / "comparison.png", runs, ref, max_spp=max_spp, threshold=threshold)
     images.write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    command = (f"python -m render experiment --scene {scene} --res {res} --spp {max_spp} "
+               f"--threshold {threshold} --min-spp {min_spp} --estimator {estimator} "
+               f"--seed {seed} --out {out}")
     images.write_text(out / "README.md", readme(summary, estimator=estimator, min_spp=min_spp,
-                                                reference_spp=reference_spp))
+                                                reference_spp=reference_spp, command=command))
     return summary
