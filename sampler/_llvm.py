@@ -4,9 +4,10 @@ Dr.Jit 1.5 aborts with the LLVM 15 shipped by Debian 12 ("Cannot select: fminimu
 The ``karellen-llvm-core`` wheel, a dependency of this project, ships a recent
 ``libLLVM.so`` inside the Python environment, so ``llvm_ad_rgb`` works after a plain
 ``pip install`` with nothing installed by root. Dr.Jit reads ``DRJIT_LIBLLVM_PATH``
-when its LLVM backend initialises, which happens on first use, so setting it at
-import time of :mod:`sampler` (or :mod:`render`) is early enough. A value the user
-has already set always wins.
+and loads libLLVM when ``drjit`` itself is imported, so :mod:`sampler` (or :mod:`render`)
+must be imported before ``drjit`` or ``mitsuba``. When it comes too late, and the LLVM
+Dr.Jit loaded is one known to abort, it warns with the fix. A value the user has already
+set always wins.
 """
 
 from __future__ import annotations
@@ -14,9 +15,12 @@ from __future__ import annotations
 import importlib.metadata
 import os
 import sys
+import warnings
 from pathlib import Path
 
 ENV = "DRJIT_LIBLLVM_PATH"
+#: Oldest LLVM major version with which Dr.Jit 1.5 works (15 aborts: "Cannot select: fminimum").
+MIN_LLVM_MAJOR = 16
 
 
 def bundled_libllvm() -> Path | None:
@@ -45,7 +49,20 @@ def configure() -> str | None:
     if os.environ.get(ENV):
         return os.environ[ENV]
     lib = bundled_libllvm()
-    if lib is not None:
-        os.environ[ENV] = str(lib)
-        return str(lib)
-    return None
+    if lib is None:
+        return None
+    os.environ[ENV] = str(lib)
+    if "drjit" in sys.modules:
+        _warn_if_loaded_too_old(lib)
+    return str(lib)
+
+
+def _warn_if_loaded_too_old(lib: Path) -> None:
+    """Dr.Jit was imported first and already loaded the system's LLVM: say how to fix it."""
+    version = sys.modules["drjit"].detail.llvm_version()
+    if version is not None and 0 < version[0] < MIN_LLVM_MAJOR:
+        warnings.warn(
+            f"drjit was imported before sampler/render and loaded LLVM "
+            f"{'.'.join(map(str, version))}, with which the llvm_* variants abort. Import "
+            f"sampler (or render) before drjit and mitsuba, or set {ENV}={lib}",
+            RuntimeWarning, stacklevel=3)

@@ -4,6 +4,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from sampler import _llvm
 
 SCRIPT = """
@@ -14,7 +16,7 @@ mi.set_variant("llvm_ad_rgb")
 import drjit as dr
 x = dr.minimum(dr.arange(mi.Float, 8), 3.0)   # fminimum is what LLVM 15 cannot select
 print(os.environ.get("DRJIT_LIBLLVM_PATH"))
-print(float(dr.sum(x)[0] if hasattr(dr.sum(x), "__len__") else dr.sum(x)))
+print(float(x.numpy().sum()))
 """
 
 
@@ -57,3 +59,19 @@ def test_configure_respects_existing_value(monkeypatch):
     assert _llvm.configure() == "/some/where/libLLVM.so"
     monkeypatch.delenv(_llvm.ENV)
     assert _llvm.configure() == str(_llvm.bundled_libllvm())
+
+
+def test_importing_drjit_first_warns_with_the_fix():
+    code = ("import warnings, drjit\n"
+            "with warnings.catch_warnings(record=True) as w:\n"
+            "    warnings.simplefilter('always')\n"
+            "    import sampler\n"
+            "print(drjit.detail.llvm_version()[0], '|'.join(str(x.message) for x in w))")
+    out = subprocess.run([sys.executable, "-c", code], env=clean_env(), capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    major, _, messages = out.stdout.partition(" ")
+    if int(major) >= _llvm.MIN_LLVM_MAJOR:
+        pytest.skip(f"the system LLVM ({major}) works with Dr.Jit: nothing to warn about")
+    assert "Import sampler (or render) before drjit" in messages
+    assert str(_llvm.bundled_libllvm()) in messages
