@@ -49,10 +49,8 @@ from .weights import (
 
 # Rounds with fewer active samples run serially (a parallel launch costs more than they do).
 _PARALLEL_MIN = 32768
-# Many small sets: one thread per set, its whole elimination in cache (s <= 2**16: see
-# _eliminate_sets).
+# Many sets: one thread per set, its whole elimination in cache.
 _PER_SET_MIN_SETS = 4
-_PER_SET_MAX_SIZE = 1 << 16
 
 
 def eliminate(
@@ -170,11 +168,16 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
     x = coords.reshape(k_sets * s, dim)
     if not tiling:  # the grid only needs a box holding the samples
         lo, extent = x.min(axis=0), np.ptp(x, axis=0)
-    if weight is None and k_sets >= _PER_SET_MIN_SETS and s <= _PER_SET_MAX_SIZE:
+    bits = key_bits(s)
+    if weight is None and k_sets >= _PER_SET_MIN_SETS:
         axes, ncell = grid_layout(extent, d_max, s)
-        return _eliminate_sets(x, s, s - target, extent, tiling, d_max, squared_threshold(d_max),
-                               d_min, alpha, np.full(k_sets, quantization_scale(1.0)), lo,
-                               ncell, axes)
+        eliminated, survivors = _eliminate_sets(
+            x, s, s - target, extent, tiling, d_max, squared_threshold(d_max), d_min, alpha,
+            np.full(k_sets, quantization_scale(1.0)), lo, ncell, axes, bits)
+        if np.all(eliminated[:, 0] >= 0):
+            return eliminated, survivors
+        return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo,
+                                         extent, weight)
     if weight is None:
         perm, indptr, nbr, q, _ = neighbor_graph(
             x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
@@ -195,8 +198,12 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
         q = quantize(w, quantization_scale(max_abs)[set_of_pair])
         del set_of_pair, w, dist
         q_transposed = q[_reverse_edges(indptr, nbr)]
+    if not keys_fit(int(np.diff(indptr).max(initial=0)), s):
+        return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo,
+                                         extent, weight)
     key = np.empty(k_sets * s, np.int64)
-    key[perm] = _rounds(indptr, nbr, q, q_transposed, perm, s, s - target, parallel_chunks())
+    key[perm] = _rounds(indptr, nbr, q, q_transposed, perm, s, s - target, bits,
+                        parallel_chunks())
     return _sequential_order(key, k_sets, s, s - target)
 
 
@@ -209,11 +216,11 @@ def _reverse_edges(indptr, nbr):
 
 
 def _sequential_order(key, k_sets, s, count):
-    """Per set, the ``count`` largest removal keys (key >= 0) in decreasing key order (ties:
-    lower index first), as local positions, and the other positions, ascending."""
+    """Per set, the ``count`` largest removal keys (>= 0) in decreasing order, as local
+    positions, and the other positions, ascending."""
     idx = np.flatnonzero(key >= 0)
     set_id = idx // s
-    order = idx[np.lexsort((idx, -key[idx], set_id))]
+    order = idx[np.lexsort((-key[idx], set_id))]
     start = np.zeros(k_sets, np.int64)
     np.cumsum(np.bincount(set_id, minlength=k_sets)[:-1], out=start[1:])
     eliminated = order[start[:, None] + np.arange(count)]
@@ -224,30 +231,35 @@ def _sequential_order(key, k_sets, s, count):
     return eliminated - offsets, survivors - offsets
 
 
-@njit(cache=True, inline="always")
-def _beats(wa, a, wb, b):
-    """Key (wa, -a) > key (wb, -b): larger weight, then lower index."""
-    return wa > wb or (wa == wb and a < b)
+def key_bits(set_size: int) -> int:
+    """Bits of the index part of a key: keys are ``w << bits | (s - 1 - m)``, m the index in
+    the set, so one int64 comparison orders by weight, then lower index."""
+    return max(1, int(set_size - 1).bit_length())
+
+
+def keys_fit(max_degree: int, set_size: int) -> bool:
+    """Quantized pair weights are <= 2**30, so keys stay below 2**63 iff this holds."""
+    return max_degree < 2 ** (62 - 30 - key_bits(set_size))
 
 
 @njit(cache=True)
-def _local_maxima_range(a0, a1, active, indptr, nbr, w, rank, blocker, top):
+def _local_maxima_range(a0, a1, active, indptr, nbr, key, blocker, top):
     """top[a] for a in a0..a1-1: does active sample a beat all its live neighbours?
 
-    Dead samples have w = -1 and so never beat a live one. ``blocker[p]`` remembers the
+    Removed samples have key -1 and so never beat a live one. ``blocker[p]`` remembers the
     neighbour that last beat p: it usually still does, which makes the test O(1).
     """
     for a in range(a0, a1):
         p = active[a]
-        wp, rp = w[p], rank[p]
+        kp = key[p]
         b = blocker[p]
-        if b >= 0 and _beats(w[b], rank[b], wp, rp):
+        if b >= 0 and key[b] > kp:
             top[a] = False
             continue
         best = True
         for e in range(indptr[p], indptr[p + 1]):
             j = nbr[e]
-            if _beats(w[j], rank[j], wp, rp):
+            if key[j] > kp:
                 blocker[p] = j
                 best = False
                 break
@@ -255,30 +267,31 @@ def _local_maxima_range(a0, a1, active, indptr, nbr, w, rank, blocker, top):
 
 
 @njit(cache=True, parallel=True)
-def _local_maxima_parallel(active, indptr, nbr, w, rank, blocker, top, chunks):
+def _local_maxima_parallel(active, indptr, nbr, key, blocker, top, chunks):
     n = active.shape[0]
     for k in prange(chunks):
-        _local_maxima_range(k * n // chunks, (k + 1) * n // chunks, active, indptr, nbr, w, rank,
+        _local_maxima_range(k * n // chunks, (k + 1) * n // chunks, active, indptr, nbr, key,
                             blocker, top)
 
 
 @njit(cache=True)
-def _rounds(indptr, nbr, q, q_transposed, rank, set_size, count, chunks):
+def _rounds(indptr, nbr, q, q_transposed, rank, set_size, count, bits, chunks):
     """Rounds of local-maximum removal until each set has ``count`` keys above its live max.
 
-    Row r of the graph is sample ``rank[r]`` (its index: ties and its set); ``q[e]`` for the
-    edge r -> nbr[e] is what nbr[e] contributes to r, ``q_transposed[e]`` what r contributes to
-    nbr[e]. Rounds with many active samples run in ``chunks`` parallel chunks (0: always
-    serial). Returns, per row, the removal key (the weight when removed), -1 if not removed.
+    Row r of the graph is sample ``rank[r]`` (flat index k * s + m: its set k and index m);
+    ``q[e]`` for the edge r -> nbr[e] is what nbr[e] contributes to r, ``q_transposed[e]`` what
+    r contributes to nbr[e]. Keys are ``w << bits | (s - 1 - m)`` (:func:`key_bits`). Rounds
+    with many active samples run in ``chunks`` parallel chunks (0: always serial). Returns,
+    per row, the key at removal, -1 if not removed.
     """
     n = indptr.shape[0] - 1
     k_sets = n // set_size
-    w = np.empty(n, np.int64)  # live keys; -1 once removed
+    key = np.empty(n, np.int64)  # live keys; -1 once removed
     for p in range(n):
         acc = 0
         for e in range(indptr[p], indptr[p + 1]):
             acc += q[e]
-        w[p] = acc
+        key[p] = (acc << bits) | (set_size - 1 - rank[p] % set_size)
     removal = np.full(n, -1, np.int64)
     blocker = np.full(n, -1, np.int64)
     counted = np.zeros(k_sets, np.int64)  # removed with a key above the set's live maximum
@@ -289,36 +302,40 @@ def _rounds(indptr, nbr, q, q_transposed, rank, set_size, count, chunks):
     n_pending = 0
     fresh = np.empty(n, np.int64)
     top = np.empty(n, np.bool_)
-    lw = np.empty(k_sets, np.int64)
-    li = np.empty(k_sets, np.int64)
+    live_max = np.empty(k_sets, np.int64)
     while n_active > 0:
+        # Split the active samples into local maxima (fresh) and the rest (still active).
         # Parallel loops cost a launch (much more on a busy machine): only for big rounds.
         if chunks > 0 and n_active >= _PARALLEL_MIN:
-            _local_maxima_parallel(active[:n_active], indptr, nbr, w, rank, blocker, top, chunks)
+            _local_maxima_parallel(active[:n_active], indptr, nbr, key, blocker, top, chunks)
         else:
-            _local_maxima_range(0, n_active, active, indptr, nbr, w, rank, blocker, top)
+            _local_maxima_range(0, n_active, active, indptr, nbr, key, blocker, top)
         n_fresh = 0
-        for a in range(n_active):
-            if top[a]:
-                fresh[n_fresh] = active[a]
-                n_fresh += 1
-        # Each set's largest live key is a local maximum, so it is among the fresh ones.
-        lw[:] = -1
-        li[:] = n
-        for c in range(n_fresh):
-            p = fresh[c]
-            k = rank[p] // set_size
-            if _beats(w[p], rank[p], lw[k], li[k]):
-                lw[k] = w[p]
-                li[k] = rank[p]
         kept = 0
+        for a in range(n_active):
+            p = active[a]
+            if top[a]:
+                fresh[n_fresh] = p
+                n_fresh += 1
+            else:
+                active[kept] = p
+                kept += 1
+        n_active = kept
+        # Each set's largest live key is a local maximum, so it is among the fresh ones.
+        live_max[:] = -1
+        for c in range(n_fresh):
+            k = rank[fresh[c]] // set_size
+            live_max[k] = max(live_max[k], key[fresh[c]])
+        kept = 0
+        finished = False
         for c in range(n_pending):
             p = pending[c]
             k = rank[p] // set_size
-            if _beats(removal[p], rank[p], lw[k], li[k]):
+            if removal[p] > live_max[k]:
                 counted[k] += 1
-                if counted[k] >= count:
+                if counted[k] >= count and not done[k]:
                     done[k] = True
+                    finished = True
             else:
                 pending[kept] = p
                 kept += 1
@@ -327,49 +344,53 @@ def _rounds(indptr, nbr, q, q_transposed, rank, set_size, count, chunks):
             p = fresh[c]
             if done[rank[p] // set_size]:
                 continue
-            removal[p] = w[p]
-            w[p] = -1
+            removal[p] = key[p]
+            key[p] = -1
             pending[n_pending] = p
             n_pending += 1
         # Push the removed samples' contributions: local maxima are pairwise non-adjacent,
         # and integer sums do not depend on the order.
         for c in range(n_fresh):
             p = fresh[c]
-            if w[p] >= 0:  # its set is done: not removed
+            if key[p] >= 0:  # its set is done: not removed
                 continue
             for e in range(indptr[p], indptr[p + 1]):
                 i = nbr[e]
-                if w[i] >= 0:
-                    w[i] -= q_transposed[e]
-        kept = 0
-        for a in range(n_active):
-            p = active[a]
-            if w[p] >= 0 and not done[rank[p] // set_size]:
-                active[kept] = p
-                kept += 1
-        n_active = kept
+                if key[i] >= 0:
+                    key[i] -= np.int64(q_transposed[e]) << bits
+        if finished:  # the samples of sets just done leave the active list
+            kept = 0
+            for a in range(n_active):
+                p = active[a]
+                if not done[rank[p] // set_size]:
+                    active[kept] = p
+                    kept += 1
+            n_active = kept
     return removal
 
 
 @njit(cache=True, parallel=True)
 def _eliminate_sets(x, set_size, count, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo,
-                    ncell, axes):
+                    ncell, axes, bits):
     """Each of the K sets of x (K * s, D) on its own thread, all in cache: graph, rounds and
-    order. Default weights only. Returns eliminated (K, count) in order, survivors (K, s-count)."""
+    order. Default weights only. Returns eliminated (K, count) in order, survivors (K, s-count);
+    eliminated rows of -1 where a set's keys would not fit int64 (:func:`keys_fit`)."""
     k_sets = x.shape[0] // set_size
     eliminated = np.empty((k_sets, count), np.int64)
     survivors = np.empty((k_sets, set_size - count), np.int64)
+    limit = 2 ** (62 - 30 - bits)
     for k in prange(k_sets):
         perm, indptr, nbr, q = set_graph(x[k * set_size:(k + 1) * set_size], extent, tiling,
                                          d_max, d2_max, d_min, alpha, scale[k], lo, ncell, axes)
-        key = _rounds(indptr, nbr, q, q, perm, set_size, count, 0)
-        # Sort by (key desc, index asc) via one int64: key * s + (s - 1 - index); keys are
-        # below 2**30 * s, so s <= 2**16 keeps it below 2**62.
-        composite = np.empty(set_size, np.int64)
+        max_degree = 0
         for r in range(set_size):
-            composite[perm[r]] = (key[r] * set_size + set_size - 1 - perm[r]) if key[r] >= 0 \
-                else -1
-        order = np.argsort(-composite)
+            max_degree = max(max_degree, indptr[r + 1] - indptr[r])
+        if max_degree >= limit:
+            eliminated[k] = -1
+            continue
+        key = np.full(set_size, -1, np.int64)
+        key[perm] = _rounds(indptr, nbr, q, q, perm, set_size, count, bits, 0)
+        order = np.argsort(-key)  # unique keys: the sequential order first, then the rest
         eliminated[k] = order[:count]
         survivors[k] = np.sort(order[count:])
     return eliminated, survivors

@@ -283,13 +283,15 @@ def _sweep_range(p0, p1, key0, xt, set_size, extent, tiling, d2_max, d_max, coun
             if q1 <= q0:
                 continue
             _window_squared_distances(xt, p, q0, q1, extent, tiling, buf)
-            for k in range(q1 - q0):
-                if buf[k] <= d2_max:
-                    if fill:
+            if fill:
+                for k in range(q1 - q0):
+                    if buf[k] <= d2_max:
                         nbr[pos] = q0 + k
                         dist[pos] = math.sqrt(buf[k])
                         pos += 1
-                    cnt += 1
+            else:  # a branch-free count vectorizes
+                for k in range(q1 - q0):
+                    cnt += np.int64(buf[k] <= d2_max)
         if not fill:
             counts[p] = cnt
 
