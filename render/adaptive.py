@@ -176,7 +176,8 @@ def dilate(keep: mi.Bool, active: mi.UInt32, width: int, height: int, *,
 def render_levels(scene: mi.Scene, sensor: mi.Sensor, sampler: mi.Sampler,
                   integrator: mi.Integrator, *, threshold: float, max_spp: int,
                   min_spp: int, estimator: str, seed: int, dilation: int = 1,
-                  callback: Callback | None = None) -> tuple[mi.TensorXf, mi.UInt32, list[int]]:
+                  callback: Callback | None = None, estimates: dict | None = None
+                  ) -> tuple[mi.TensorXf, mi.UInt32, list[int]]:
     """The adaptive loop on Dr.Jit arrays (parameters as in :func:`adaptive`).
 
     Returns the (H, W, 3) image tensor, the per-pixel spp (flat, row-major) and the lanes
@@ -211,6 +212,8 @@ def render_levels(scene: mi.Scene, sensor: mi.Sensor, sampler: mi.Sampler,
             sum_sq = dr.gather(mi.Float, acc["sq"], active) if "sq" in acc else None
             err = relative_error(estimator, level, mi.luminance(rgb_sum),
                                  dr.gather(mi.Float, acc["new"], active), sum_sq)
+            if estimates is not None:  # analysis only: one more host sync per level
+                estimates[level] = (active.numpy().astype(np.int64), err.numpy())
             # Continue unless the estimate is below the threshold (threshold 0: always).
             keep = dilate(err >= threshold, active, width, height, radius=dilation)
             active = dr.gather(mi.UInt32, active, dr.compress(keep))
@@ -234,7 +237,8 @@ def adaptive(scene: mi.Scene, *, threshold: float, max_spp: int = 64,
              min_spp: int = DEFAULT_MIN_SPP,
              estimator: str = "difference", seed: int = 0, callback: Callback | None = None,
              dilation: int = 1, sampler: mi.Sampler | None = None,
-             integrator: mi.Integrator | None = None, sensor: int = 0) -> AdaptiveResult:
+             integrator: mi.Integrator | None = None, sensor: int = 0,
+             estimates: dict | None = None) -> AdaptiveResult:
     """Render ``scene`` adaptively: ``min_spp`` samples everywhere, then power-of-two levels.
 
     A pixel with ``N`` samples takes samples ``[N, 2N)`` next while its estimated relative
@@ -248,6 +252,10 @@ def adaptive(scene: mi.Scene, *, threshold: float, max_spp: int = 64,
     ``seed_lanes(seed, pixel, sample)`` (the elimination plugin) draws exactly sample
     ``s`` of pixel ``p``'s progressive sequence; any other sampler is seeded afresh each
     pass with ``seed(pass seed, wavefront size)``.
+
+    ``estimates``: a dict that, if given, receives ``estimates[N] = (pixels, error)`` after
+    each level ``N < max_spp``: the flat indices of the pixels that reached it and their
+    estimated relative errors, as numpy arrays (for analysis: it costs a host sync per level).
     """
     check_levels(max_spp, min_spp, threshold)
     check_estimator(estimator)
@@ -262,7 +270,8 @@ def adaptive(scene: mi.Scene, *, threshold: float, max_spp: int = 64,
     t0 = time.perf_counter()
     image, spp, wavefronts = render_levels(
         scene, sensor_obj, sampler, integrator, threshold=float(threshold), max_spp=max_spp,
-        min_spp=min_spp, estimator=estimator, seed=seed, dilation=dilation, callback=callback)
+        min_spp=min_spp, estimator=estimator, seed=seed, dilation=dilation, callback=callback,
+        estimates=estimates)
     image_np = np.asarray(image, dtype=np.float32)
     spp_np = np.asarray(spp, dtype=np.int64).reshape(image_np.shape[:2])
     seconds = time.perf_counter() - t0

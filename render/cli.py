@@ -1,4 +1,4 @@
-"""Command line: ``python -m render [experiment ...]``.
+"""Command line: ``python -m render [experiment ... | compare ...]``.
 
 ``python -m render`` with no arguments runs the experiment on the default scene into
 ``results/<scene>/``. Bad input (unknown scene, invalid scene file, res <= 0, threshold < 0,
@@ -41,6 +41,15 @@ def _parser() -> argparse.ArgumentParser:
                      help="per-pixel error estimate (default: %(default)s)")
     exp.add_argument("--seed", type=int, default=0, help="render seed (default: %(default)s)")
     exp.add_argument("--out", default=None, help="output folder (default: results/<scene>)")
+    cmp = sub.add_parser("compare", help="convergence, adaptive cost and estimator "
+                                         "reliability of every sampler (compare.json, "
+                                         "README.md, plots)")
+    cmp.add_argument("--scene", default=None,
+                     help="one shipped scene or XML file (default: every shipped scene)")
+    cmp.add_argument("--out", default="results/compare",
+                     help="output folder (default: %(default)s)")
+    cmp.add_argument("--quick", action="store_true",
+                     help="64x64 pixels, 1 seed, 256-spp reference (about a minute)")
     return parser
 
 
@@ -52,6 +61,12 @@ def main(argv: list[str] | None = None) -> int:
         import mitsuba as mi
 
         mi.set_variant("llvm_ad_rgb")
+        if args.command == "compare":
+            from .compare import compare
+
+            compare(args.scene, out=args.out, quick=args.quick)
+            print(f"wrote {args.out}/README.md")
+            return 0
         from .experiment import experiment, table
 
         summary = experiment(args.scene, res=args.res, max_spp=args.spp,
