@@ -256,10 +256,12 @@ def _window_squared_distances(xt, p, q0, q1, extent, tiling, buf):
 
 
 @njit(cache=True)
-def _sweep_range(p0, p1, key0, xt, set_size, extent, tiling, d2_max, d_max, counts, indptr,
-                 nbr, dist, fill):
+def _sweep_range(p0, p1, key0, xt, set_size, extent, tiling, d2_max, d_max, counts, nbr, dist,
+                 pos, limit):
     """Pairs (p, q), q after p along x_0 (circularly when tiling), for p in p0..p1-1; the
-    samples are sorted by key0 within each set, xt (D, n) their coordinates transposed."""
+    samples are sorted by key0 within each set, xt (D, n) their coordinates transposed.
+    counts[p] gets p's number of pairs; the pairs go to nbr/dist from ``pos`` on while below
+    ``limit``. Returns ``pos`` plus the number of pairs (stored or not)."""
     span0 = extent[0]
     reach = d_max * _CELL_SLACK
     # With 2 d_max >= L_0 the circular x_0 window covers the whole set: then visit each pair
@@ -277,34 +279,72 @@ def _sweep_range(p0, p1, key0, xt, set_size, extent, tiling, d2_max, d_max, coun
             wrap_end = first
             if tiling:  # the window continues past L_0 at the start of the set
                 wrap_end = first + np.searchsorted(keys, key0[p] + reach - span0, side="right")
-        cnt = 0
-        pos = indptr[p] if fill else 0
+        start = pos
         for q0, q1 in ((p + 1, end), (first, min(wrap_end, p))):
             if q1 <= q0:
                 continue
             _window_squared_distances(xt, p, q0, q1, extent, tiling, buf)
-            if fill:
-                for k in range(q1 - q0):
-                    if buf[k] <= d2_max:
+            for k in range(q1 - q0):
+                if buf[k] <= d2_max:
+                    if pos < limit:
                         nbr[pos] = q0 + k
                         dist[pos] = math.sqrt(buf[k])
-                        pos += 1
-            else:  # a branch-free count vectorizes
-                for k in range(q1 - q0):
-                    cnt += np.int64(buf[k] <= d2_max)
-        if not fill:
-            counts[p] = cnt
+                    pos += 1
+        counts[p] = pos - start
+    return pos
 
 
 @njit(cache=True, parallel=True)
-def _sweep_half(key0, xt, set_size, extent, tiling, d2_max, d_max, counts, indptr, nbr, dist,
-                fill, chunks):
-    """:func:`_sweep_range` over all samples, in ``chunks`` parallel chunks."""
+def _sweep_chunks(key0, xt, set_size, extent, tiling, d2_max, d_max, counts, nbr, dist, region,
+                  used):
+    """:func:`_sweep_range` in parallel chunks of samples, chunk k storing into
+    region[k]..region[k+1]; used[k] = its number of pairs (more than fits: rerun)."""
     n = xt.shape[1]
-    chunks = min(n, chunks)
+    chunks = region.shape[0] - 1
     for k in prange(chunks):
-        _sweep_range(k * n // chunks, (k + 1) * n // chunks, key0, xt, set_size, extent, tiling,
-                     d2_max, d_max, counts, indptr, nbr, dist, fill)
+        used[k] = _sweep_range(k * n // chunks, (k + 1) * n // chunks, key0, xt, set_size,
+                               extent, tiling, d2_max, d_max, counts, nbr, dist, region[k],
+                               region[k + 1]) - region[k]
+
+
+@njit(cache=True)
+def _sweep_pairs(key0, xt, set_size, extent, tiling, d2_max, d_max, chunks):
+    """Forward half pairs of the sweep as (half_ptr, half_nbr, half_dist), in one pass over
+    the windows: chunk buffers sized from the pair counts of a sample of rows (a second pass
+    only where a chunk overflows)."""
+    n = xt.shape[1]
+    chunks = max(1, min(n, chunks))
+    counts = np.zeros(n, np.int64)
+    probe = np.unique(np.linspace(0, n - 1, min(n, 1024)).astype(np.int64))
+    empty_i = np.empty(0, np.int64)
+    empty_f = np.empty(0, np.float64)
+    total = 0
+    for p in probe:
+        total += _sweep_range(p, p + 1, key0, xt, set_size, extent, tiling, d2_max, d_max,
+                              counts, empty_i, empty_f, 0, 0)
+    per_chunk = int(1.25 * total / probe.shape[0] * n / chunks) + 256
+    region = np.arange(chunks + 1) * per_chunk
+    used = np.zeros(chunks, np.int64)
+    nbr = np.empty(region[chunks], np.int64)
+    dist = np.empty(region[chunks], np.float64)
+    _sweep_chunks(key0, xt, set_size, extent, tiling, d2_max, d_max, counts, nbr, dist, region,
+                  used)
+    if np.any(used > per_chunk):  # a denser chunk than the probe saw: exact regions
+        region[1:] = np.cumsum(used)
+        nbr = np.empty(region[chunks], np.int64)
+        dist = np.empty(region[chunks], np.float64)
+        _sweep_chunks(key0, xt, set_size, extent, tiling, d2_max, d_max, counts, nbr, dist,
+                      region, used)
+    half_ptr = np.zeros(n + 1, np.int64)
+    half_ptr[1:] = np.cumsum(counts)
+    half_nbr = np.empty(half_ptr[n], np.int64)
+    half_dist = np.empty(half_ptr[n], np.float64)
+    at = 0
+    for k in range(chunks):
+        half_nbr[at:at + used[k]] = nbr[region[k]:region[k] + used[k]]
+        half_dist[at:at + used[k]] = dist[region[k]:region[k] + used[k]]
+        at += used[k]
+    return half_ptr, half_nbr, half_dist
 
 
 @njit(cache=True)
@@ -387,17 +427,9 @@ def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np
     perm = (local + (np.arange(n_sets) * set_size)[:, None]).ravel()
     key0 = key.ravel()[perm]
     xt = np.ascontiguousarray(x[perm].T)
-    counts = np.empty(n, np.int64)
-    empty_i, empty_f = np.empty(0, np.int64), np.empty(0, np.float64)
-    d2_max = squared_threshold(d_max)
-    _sweep_half(key0, xt, set_size, extent, tiling, d2_max, d_max, counts, counts, empty_i,
-                empty_f, False, parallel_chunks())
-    half_ptr = np.zeros(n + 1, np.int64)
-    np.cumsum(counts, out=half_ptr[1:])
-    half_nbr = np.empty(half_ptr[-1], np.int64)
-    half_dist = np.empty(half_ptr[-1], np.float64)
-    _sweep_half(key0, xt, set_size, extent, tiling, d2_max, d_max, counts, half_ptr, half_nbr,
-                half_dist, True, parallel_chunks())
+    half_ptr, half_nbr, half_dist = _sweep_pairs(key0, xt, set_size, extent, tiling,
+                                                 squared_threshold(d_max), d_max,
+                                                 parallel_chunks())
     indptr, nbr, quantized, dist = _symmetrize(set_size, half_ptr, half_nbr, half_dist,
                                                default, d_max, d_min, alpha, scale)
     return perm, indptr, nbr, quantized, dist
@@ -410,9 +442,6 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell, 
     come from :func:`grid_layout` (no axes: the sweep)."""
     s = x.shape[0]
     scales = np.full(1, scale)
-    counts = np.empty(s, np.int64)
-    empty_i = np.empty(0, np.int32)
-    empty_f = np.empty(0, np.float64)
     if axes.shape[0] > 0:
         start, perm = _grid_sort(x, s, lo[axes], extent[axes] / ncell, ncell, axes)
         n_cells = start.shape[0] - 1
@@ -424,15 +453,16 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ncell, 
     perm = np.argsort(key, kind="mergesort")
     key0 = key[perm]
     xt = np.ascontiguousarray(x[perm].T)
-    empty_l = np.empty(0, np.int64)
-    _sweep_range(0, s, key0, xt, s, extent, tiling, d2_max, d_max, counts, counts, empty_l,
-                 empty_f, False)
+    # Serially: count, then store exactly.
+    counts = np.empty(s, np.int64)
+    total = _sweep_range(0, s, key0, xt, s, extent, tiling, d2_max, d_max, counts,
+                         np.empty(0, np.int64), np.empty(0, np.float64), 0, 0)
+    half_nbr = np.empty(total, np.int64)
+    half_dist = np.empty(total, np.float64)
+    _sweep_range(0, s, key0, xt, s, extent, tiling, d2_max, d_max, counts, half_nbr, half_dist,
+                 0, total)
     half_ptr = np.zeros(s + 1, np.int64)
     half_ptr[1:] = np.cumsum(counts)
-    half_nbr = np.empty(half_ptr[s], np.int64)
-    half_dist = np.empty(half_ptr[s], np.float64)
-    _sweep_range(0, s, key0, xt, s, extent, tiling, d2_max, d_max, counts, half_ptr, half_nbr,
-                 half_dist, True)
     indptr, nbr, quantized, _ = _symmetrize(s, half_ptr, half_nbr, half_dist, True, d_max, d_min,
                                             alpha, scales)
     return perm, indptr, nbr, quantized
