@@ -133,3 +133,12 @@ def test_density_adaptive_distance():
     out = sampler.eliminate(points, n, weight=weight, d_max=2 * 3 * sampler.r_max(2, n))
     bright = np.mean(points[out, 0] > 0.5)
     assert bright < 0.4
+
+
+def test_key_packing_limits():
+    """Keys are w << bits | index; keys_fit guards int64 (else the sequential path runs)."""
+    from sampler.elimination import key_bits, keys_fit
+
+    assert key_bits(320) == 9 and key_bits(2) == 1 and key_bits(3_000_000) == 22
+    assert keys_fit(100, 3_000_000) and not keys_fit(2**10, 3_000_000)
+    assert keys_fit(2**22, 320) and not keys_fit(2**23, 320)
