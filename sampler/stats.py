@@ -18,6 +18,8 @@ from scipy.spatial import cKDTree
 
 from .weights import r_max
 
+_SPECTRUM_CHUNK = 4096  # points per matrix product in power_spectrum
+
 
 def _as_sets(points, name="points"):
     x = np.asarray(points)
@@ -107,10 +109,15 @@ def power_spectrum(points: np.ndarray, res: int = 256) -> Spectrum:
     freq = np.arange(-(res // 2), res - res // 2)
     power = np.zeros((res, res))
     for pts in x:
-        # sum_j e^{-2 pi i (kx x_j + ky y_j)} = (E_x @ E_y^T)[kx, ky], one matrix product.
-        ex = np.exp(-2j * np.pi * np.outer(freq, pts[:, 0]))
-        ey = np.exp(-2j * np.pi * np.outer(freq, pts[:, 1]))
-        power += np.abs(ex @ ey.T) ** 2 / len(pts)
+        # sum_j e^{-2 pi i (kx x_j + ky y_j)} = (E_x @ E_y^T)[kx, ky]: matrix products over
+        # chunks of points, so memory stays O(res * chunk).
+        total = np.zeros((res, res), np.complex128)
+        for c in range(0, len(pts), _SPECTRUM_CHUNK):
+            part = pts[c:c + _SPECTRUM_CHUNK]
+            ex = np.exp(-2j * np.pi * np.outer(freq, part[:, 0]))
+            ey = np.exp(-2j * np.pi * np.outer(freq, part[:, 1]))
+            total += ex @ ey.T
+        power += np.abs(total) ** 2 / len(pts)
     power /= len(x)
     radius, radial, anisotropy = radial_statistics(power, freq)
     return Spectrum(freq, power, radius, radial, anisotropy)
