@@ -2,23 +2,26 @@
 
 The paper removes, one at a time, the sample of largest weight ``w_i = sum_j w_ij`` and
 subtracts its contributions from its neighbours (Figure 2, :mod:`sampler.reference`). This
-module produces exactly the same samples in exactly the same order, in parallel rounds:
+module produces exactly the same samples in exactly the same order, in rounds:
 
 - Pair weights are fixed-point integers (:func:`sampler.weights.quantize`), so every ``w_i`` is
-  an exact integer whatever the summation order. Keys are ``(w_i, -i)``: unique, and the
-  sequential algorithm always removes the live sample with the largest key.
+  an exact integer whatever the summation order. Keys are ``(w_i, -i)``, packed into one
+  int64 ``w_i << bits | (s - 1 - i)``: unique, and the sequential algorithm always removes the
+  live sample with the largest key.
 - With ``w_ij >= 0`` weights only decrease. A live sample whose key beats the keys of all its
   live neighbours keeps its key until one of them goes, and they can only fall: the sequential
   algorithm removes it before any of them, with exactly its current key. Such local maxima
-  are pairwise non-adjacent, so one round removes them all; then every live sample subtracts
-  the contributions of its removed neighbours (pull-based, race-free).
+  are pairwise non-adjacent, so one round removes them all (the test runs in parallel for big
+  rounds); then their contributions are subtracted from their live neighbours.
 - Sequential removal keys strictly decrease, so sorting removed samples by key gives the
   sequential order. The samples removed so far contain every sequential removal with a key
   above ``L``, the largest live key (live keys never grow). Rounds stop once ``M - n`` removed
   keys exceed ``L``; the ``M - n`` largest are the sequential run's first ``M - n``.
 
-Negative pair weights (a custom ``weight`` such as magenta noise) break the monotonicity; such
-stages fall back to the sequential reference.
+Many sets (a (K, M, D) call with the default weight) run one set per thread, each whole
+elimination in cache. Negative pair weights (a custom ``weight`` such as magenta noise) break
+the monotonicity, and keys that would not fit int64 (:func:`keys_fit`: only for absurd
+neighbour counts) cannot be packed; such stages run the sequential reference.
 """
 
 from __future__ import annotations
