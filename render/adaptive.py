@@ -21,6 +21,7 @@ of its samples.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -190,6 +191,11 @@ def render_levels(scene: mi.Scene, sensor: mi.Sensor, sampler: mi.Sampler,
             f"the sampler's sample_count ({sampler.sample_count()}) is below max_spp "
             f"({max_spp}): its per-pixel sequences are too short")
     width, height = sensor.film().crop_size()
+    rfilter = sensor.film().rfilter()
+    if rfilter.radius() > 0.5:
+        warnings.warn(f"adaptive rendering box-filters samples within their pixel; the film's "
+                      f"{str(rfilter).split('[')[0].strip()} reconstruction filter is not applied "
+                      f"(use <rfilter type=\"box\"/> to make mi.render match)", stacklevel=3)
     n_pixels = width * height
     acc = {"rgb": dr.zeros(mi.Float, 3 * n_pixels)}
     if estimator == "variance":

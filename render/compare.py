@@ -178,12 +178,32 @@ def _verdict(results: dict) -> list[str]:
     return lines
 
 
+#: How to read the tables (what the measurements do and do not show).
+READING = """How to read this:
+
+- *Plain rendering* (all pixels, same spp): the elimination sets are three independent 2D
+  Poisson disk sets per sample; stratified, multi-jittered, orthogonal-array and (0,2)-sequence
+  samplers stratify more strongly per pixel, so at equal sample counts they can have the lower
+  error. The table says by how much on each scene.
+- *Adaptive rendering*: only the elimination sampler has a per-pixel progressive sequence
+  that the loop can continue (`seed_lanes`); Mitsuba's samplers are re-seeded for every pass,
+  so a level of theirs is a fresh set rather than a continuation, and they behave like
+  `independent` there. The adaptive rows therefore compare the progressive ordering against
+  no ordering, which is the paper's point; `elimination_unordered` is the control with the very
+  same points.
+- *Missed pixels* are the direct measure of the estimate failing: pixels that stopped before
+  64 spp although their true relative error is above the threshold.
+- *Spearman correlation* over all pixels is dominated by the large difference between easy and
+  hard regions, which every sampler's estimate captures; it moves little between samplers, so
+  the missed-pixel rate is the more telling number."""
+
+
 def _readme(results: dict, settings: tuple) -> str:
     res, seeds, ref_spp = settings
     lines = ["# Sampler comparison", "",
              f"Made by `python -m render compare`: {res}x{res} pixels, {seeds} seeds, reference "
              f"`independent` at {ref_spp} spp. Errors are means over seeds.", "",
-             "## Verdict", ""] + _verdict(results) + [""]
+             "## Verdict", ""] + _verdict(results) + ["", READING, ""]
     for scene, per_sampler in results.items():
         lines += [f"## Scene `{scene}`", "", f"![{scene}]({scene}.png)", "",
                   "relMSE of `mi.render` (spp as taken by each sampler):", "",

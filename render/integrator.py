@@ -24,6 +24,8 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from sampler.plugin import variant_subclass
+
 from .adaptive import (DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, Callback, check_dilation,
                        check_levels, check_min_spp, check_threshold, render_levels)
 from .estimators import check_estimator
@@ -86,20 +88,9 @@ class AdaptiveIntegratorBase:
                 f"nested={self.nested}]")
 
 
-_classes: dict[str, type] = {}
-
-
 def integrator_class() -> type:
     """The ``adaptive`` integrator class of the current Mitsuba variant (made once per variant)."""
-    variant = mi.variant()
-    if variant is None:
-        raise RuntimeError("adaptive integrator: set a Mitsuba variant first (mi.set_variant)")
-    if variant not in _classes:
-        methods = {k: v for k, v in vars(AdaptiveIntegratorBase).items()
-                   if k not in ("__dict__", "__weakref__")}
-        _classes[variant] = type("AdaptiveIntegrator", (mi.SamplingIntegrator,),
-                                 {**methods, "_base": mi.SamplingIntegrator})
-    return _classes[variant]
+    return variant_subclass(AdaptiveIntegratorBase, "SamplingIntegrator", "AdaptiveIntegrator")
 
 
 def register() -> None:

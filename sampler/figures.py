@@ -427,7 +427,10 @@ def _notes(results: dict) -> str:
         "## Fig. 13: magenta noise (`fig13_magenta.png`)",
         f"{f13['trials']} trials, 1000 of 3000, w_ij = d_max / d_ij - 3 (negative weights run "
         "on the exact sequential path). Mean radial power at |k| < 8: "
-        f"{f13['low_frequency_power']:.2f}, at |k| >= 40: {f13['high_frequency_power']:.2f}.",
+        f"{f13['low_frequency_power']:.2f}, at |k| >= 40: {f13['high_frequency_power']:.2f}. "
+        "As in the paper, the negative weights of mid-range pairs keep clusters together: "
+        "power piles up at low frequencies, dips at mid frequencies and is white (about 1) "
+        "at high ones, the opposite of blue noise.",
         "",
         "## Table 1 / Fig. 14: samples per second, M = 3N (`fig14_timing.png`)",
         f"This machine, {os.cpu_count()} cores, the data-parallel exact path; the paper: one "
@@ -437,15 +440,24 @@ def _notes(results: dict) -> str:
         "|---|" + "---|" * len(t1["samples_per_second"]),
     ]
     sizes = list(next(iter(t1["samples_per_second"].values())))
+    slower = []
     for col, n in enumerate(sizes):
         cells = []
         for dim, row in t1["samples_per_second"].items():
-            ours = row[n]
-            cells.append(("-" if ours is None else f"{ours / 1e3:.0f}K") + " / "
-                         + f"{PAPER_TABLE1[dim][col] / 1e3:g}K")
-        lines.append(f"| {n:,} | " + " | ".join(cells) + " |")
+            ours, paper = row[n], PAPER_TABLE1[int(dim)][col]
+            cells.append(("-" if ours is None else f"{ours / 1e3:.0f}K") + f" / {paper / 1e3:g}K")
+            if ours is not None and ours < paper:
+                slower.append(f"{dim}D N = {int(n):,}")
+        lines.append(f"| {int(n):,} | " + " | ".join(cells) + " |")
     lines += ["", "Fitted exponents of time against N (N >= 10K): "
-              + ", ".join(f"{d}D {e:.2f}" for d, e in t1["exponents"].items() if e) + ".", ""]
+              + ", ".join(f"{d}D {e:.2f}" for d, e in t1["exponents"].items() if e) + ". "
+              "In 2D to 4D the grid neighbour search keeps the paper's near N log N scaling. "
+              "From 5D on, cells no smaller than d_max leave only a few cells per axis (or "
+              "none: then a sweep along one axis), so each sample's search visits a large "
+              "share of the set and time grows faster than with the paper's kd-tree: "
+              + (("slower than the paper's single thread at " + ", ".join(slower) + ".")
+                 if slower else "still faster than the paper's single thread everywhere.")
+              , ""]
     return "\n".join(lines)
 
 

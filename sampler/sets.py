@@ -30,6 +30,7 @@ import functools
 import hashlib
 import math
 import os
+import sys
 import tempfile
 import threading
 import warnings
@@ -232,6 +233,10 @@ def load(sample_count: int, *, seed: int = 0, mode: str = "union2d",
         if arrays is not None:
             family = SetFamily(*key, *arrays)
         else:
+            # Say why the first render may pause: numba compiles the elimination on first use.
+            print(f"sample-elimination: generating the {mode} sets of {sample_count} samples "
+                  f"(cached afterwards; a new install first compiles numba kernels, ~30 s)",
+                  file=sys.stderr, flush=True)
             family = generate(sample_count, seed=seed, mode=mode, ratio=ratio)
             if disk:
                 try:
