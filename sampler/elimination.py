@@ -21,11 +21,14 @@ module produces exactly the same samples in exactly the same order, in rounds:
 Many sets (a (K, M, D) call with the default weight) run one set per thread, each whole
 elimination in cache. Negative pair weights (a custom ``weight`` such as magenta noise) break
 the monotonicity, and keys that would not fit int64 (:func:`keys_fit`: only for absurd
-neighbour counts) cannot be packed; such stages run the sequential reference.
+neighbour counts) cannot be packed; such stages run the sequential reference. With
+``backend="llvm"`` or ``"cuda"`` the rounds run on Dr.Jit (:mod:`sampler.rounds_drjit`) on the
+numba-built graph, with the same result.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 
@@ -69,6 +72,7 @@ def eliminate(
     d_max: float | None = None,
     dimensions: int | None = None,
     weight: WeightFunction | None = None,
+    backend: str = "numba",
 ) -> np.ndarray:
     """Select ``n`` of the ``M`` samples in ``points`` by weighted sample elimination.
 
@@ -107,6 +111,10 @@ def eliminate(
         returns an array of ``d``'s shape. Weights may be asymmetric (``w_ij != w_ji``, e.g.
         the density-adaptive ``dhat_ij = d_ij (3 - 2 I(x_i))`` of Sec. 5.2). Negative weights
         (magenta noise, ``w = d_max / d - 3``) run on the slower sequential path.
+    backend : {"numba", "llvm", "cuda"}
+        Where the data-parallel rounds run: numba on the CPU, or Dr.Jit's LLVM (CPU) or CUDA
+        (GPU) backend (:mod:`sampler.rounds_drjit`, the same code on both). The neighbour
+        graph is always built by numba on the CPU; the result is the same on every backend.
 
     Returns
     -------
@@ -117,9 +125,15 @@ def eliminate(
     ``2 r_min = d_max (1 - (n / M) ** gamma) beta``. Ties between equal weights go to the
     lower index (it is eliminated first).
     """
+    if backend not in ("numba", "llvm", "cuda"):
+        raise ValueError(f"backend must be 'numba', 'llvm' or 'cuda', got {backend!r}")
+    if backend != "numba":
+        from .rounds_drjit import array_module  # drjit only when asked for
+
+        array_module(backend)  # fail early where the device is missing
     return run_stages(points, n, progressive=progressive, tiling=tiling, bounds=bounds,
                       alpha=alpha, beta=beta, gamma=gamma, d_max=d_max, dimensions=dimensions,
-                      weight=weight, stage=fast_stage)
+                      weight=weight, stage=functools.partial(fast_stage, backend=backend))
 
 
 def run_stages(points, n, *, progressive=False, tiling=True, bounds=None, alpha=8.0,
@@ -165,14 +179,17 @@ def run_stages(points, n, *, progressive=False, tiling=True, bounds=None, alpha=
     return out if batched else out[0]
 
 
-def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, weight):
-    """One stage on K sets at once, by parallel rounds; same contract as the reference's."""
+def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, weight, *,
+               backend="numba"):
+    """One stage on K sets at once, by parallel rounds; same contract as the reference's.
+
+    ``backend`` runs the rounds in numba or in Dr.Jit (``"llvm"``, ``"cuda"``)."""
     k_sets, s, dim = coords.shape
     x = coords.reshape(k_sets * s, dim)
     if not tiling:  # the grid only needs a box holding the samples
         lo, extent = x.min(axis=0), np.ptp(x, axis=0)
     bits = key_bits(s)
-    if weight is None and k_sets >= _PER_SET_MIN_SETS:
+    if weight is None and k_sets >= _PER_SET_MIN_SETS and backend == "numba":
         axes, ncell = grid_layout(extent, d_max, s)
         eliminated, survivors = _eliminate_sets(
             x, s, s - target, extent, tiling, d_max, squared_threshold(d_max), d_min, alpha,
@@ -185,7 +202,6 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
         perm, indptr, nbr, q, _ = neighbor_graph(
             x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
             scale=np.full(k_sets, quantization_scale(1.0)))  # the default weight's bound
-        q_transposed = q  # the default weight is symmetric
     else:
         perm, indptr, nbr, _, dist = neighbor_graph(x, s, lo, extent, tiling, d_max,
                                                     default=False)
@@ -200,13 +216,18 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
         np.maximum.at(max_abs, set_of_pair, np.abs(w))
         q = quantize(w, quantization_scale(max_abs)[set_of_pair])
         del set_of_pair, w, dist
-        q_transposed = q[_reverse_edges(indptr, nbr)]
     if not keys_fit(int(np.diff(indptr).max(initial=0)), s):
         return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo,
                                          extent, weight)
     key = np.empty(k_sets * s, np.int64)
-    key[perm] = _rounds(indptr, nbr, q, q_transposed, perm, s, s - target, bits,
-                        parallel_chunks())
+    if backend == "numba":
+        q_transposed = q if weight is None else q[_reverse_edges(indptr, nbr)]  # default: symmetric
+        key[perm] = _rounds(indptr, nbr, q, q_transposed, perm, s, s - target, bits,
+                            parallel_chunks())
+    else:
+        from .rounds_drjit import rounds
+
+        key[perm] = rounds(indptr, nbr, q, perm, s, s - target, bits, backend=backend)
     return _sequential_order(key, k_sets, s, s - target)
 
 

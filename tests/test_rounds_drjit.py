@@ -1,0 +1,70 @@
+"""The Dr.Jit rounds (LLVM backend here) select exactly what numba and the reference select."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_reference_equivalence import asymmetric_weight, density_weight
+
+import sampler
+from sampler import reference
+
+import drjit as dr  # noqa: E402 (after sampler, which points Dr.Jit at a working libLLVM)
+
+
+def all_three(points, n, **options):
+    llvm = sampler.eliminate(points, n, backend="llvm", **options)
+    numba = sampler.eliminate(points, n, **options)
+    ref = reference.eliminate(points, n, **options)
+    assert llvm.dtype == np.int64 and llvm.shape == np.shape(points)[:-2] + (n,)
+    np.testing.assert_array_equal(llvm, numba)
+    np.testing.assert_array_equal(llvm, ref)
+    return llvm
+
+
+@settings(max_examples=120, deadline=None)
+@given(
+    shape=st.tuples(st.integers(0, 6), st.integers(8, 140), st.integers(2, 6)),
+    ratio=st.floats(1.2, 6.0),
+    tiling=st.booleans(),
+    progressive=st.booleans(),
+    weight=st.sampled_from(["default", "asymmetric", "density"]),
+    beta=st.sampled_from([0.0, 0.65]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_random_sets(shape, ratio, tiling, progressive, weight, beta, seed):
+    """One set (K = 0) or K sets of M points in 2D-6D, non-negative weights."""
+    k, m, dim = shape
+    points = np.random.default_rng(seed).random((k, m, dim) if k else (m, dim))
+    custom = {"default": None, "asymmetric": asymmetric_weight,
+              "density": density_weight(points)}[weight]
+    all_three(points, min(m - 1, max(1, round(m / ratio))), tiling=tiling,
+              progressive=progressive, weight=custom, beta=beta)
+
+
+def test_many_rounds_and_sets():
+    """A set big enough for many rounds, and enough sets that numba runs one per thread."""
+    rng = np.random.default_rng(7)
+    all_three(rng.random((20000, 2)), 6000)
+    all_three(rng.random((16, 640, 2)), 128, progressive=True)
+
+
+def test_no_neighbours():
+    """A d_max so small that the graph has no edges: the lower indices go first."""
+    points = np.random.default_rng(8).random((50, 3))
+    out = all_three(points, 20, d_max=1e-9)
+    np.testing.assert_array_equal(out, np.arange(30, 50))
+
+
+def test_bad_backend():
+    points = np.random.default_rng(9).random((40, 2))
+    for bad in ("gpu", "LLVM", None, 1):
+        with pytest.raises(ValueError, match="backend"):
+            sampler.eliminate(points, 10, backend=bad)
+
+
+@pytest.mark.skipif(dr.has_backend(dr.JitBackend.CUDA), reason="a CUDA device is present")
+def test_cuda_without_device():
+    points = np.random.default_rng(10).random((40, 2))
+    with pytest.raises(RuntimeError, match="backend='cuda'"):
+        sampler.eliminate(points, 10, backend="cuda")
