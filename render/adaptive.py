@@ -122,6 +122,10 @@ def _trace_pass(scene: mi.Scene, sensor: mi.Sensor, sampler: mi.Sampler,
     if hasattr(sampler, "seed_lanes"):
         sampler.seed_lanes(seed, pixel, sample)
     else:
+        # Mitsuba's samplers stratify over consecutive lanes only when told how many of them
+        # form one pixel's sequence (mi.render does the same), else every lane is sample 0;
+        # they require that number to divide their sample count (orthogonal's 121 does not).
+        sampler.set_samples_per_wavefront(count if sampler.sample_count() % count == 0 else 1)
         sampler.seed(dr.opaque(mi.UInt32, pass_seed(seed, pass_index)), lanes)
 
     y = pixel // width

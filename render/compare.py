@@ -97,11 +97,10 @@ def estimator_correlation(scene: mi.Scene, plugin: dict, ref: np.ndarray, *, see
                           bar: tqdm) -> dict:
     """Spearman correlation of predicted and true per-pixel relative error, per estimator.
 
-    For each level ``N`` of :data:`CORRELATION_LEVELS`, every pixel takes ``N`` samples; the
-    estimator's prediction at level ``N`` (recorded by :func:`render.adaptive`) is compared
-    with the true relative error (:func:`render.metrics.relative_error`) of the same
-    ``N``-sample image, which a second render with ``max_spp = N`` and the same seed gives
-    (the same samples: both renders trace the same first pass).
+    For each level ``N`` of :data:`CORRELATION_LEVELS`, every pixel takes ``N`` samples and
+    the loop stops there (the callback ends it after the first level); the estimator's
+    prediction at level ``N`` (recorded by :func:`render.adaptive`) is compared with the true
+    relative error (:func:`render.metrics.relative_error`) of that ``N``-sample image.
     """
     out = {}
     for estimator in ESTIMATORS:
@@ -109,14 +108,12 @@ def estimator_correlation(scene: mi.Scene, plugin: dict, ref: np.ndarray, *, see
             values = []
             for seed in range(seeds):
                 estimates: dict = {}
-                common = {"min_spp": level, "seed": seed, "estimator": estimator}
-                adaptive(scene, threshold=0.0, max_spp=2 * level, estimates=estimates,
-                         sampler=mi.load_dict({**plugin, "sample_count": 64}), **common)
-                image = adaptive(scene, threshold=0.0, max_spp=level,
-                                 sampler=mi.load_dict({**plugin, "sample_count": 64}),
-                                 **common).image
+                result = adaptive(scene, threshold=0.0, max_spp=2 * level, min_spp=level,
+                                  seed=seed, estimator=estimator, estimates=estimates,
+                                  sampler=mi.load_dict({**plugin, "sample_count": 64}),
+                                  callback=lambda *_: False)
                 pixels, predicted = estimates[level]
-                true = metrics.relative_error(image, ref).ravel()[pixels]
+                true = metrics.relative_error(result.image, ref).ravel()[pixels]
                 values.append(spearmanr(predicted, true).statistic)
                 bar.update()
             out[f"{estimator}@{level}"] = float(np.mean(values))

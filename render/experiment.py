@@ -237,8 +237,9 @@ def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: in
     if isinstance(res, bool) or not isinstance(res, int) or res <= 0:
         raise ValueError(f"res must be a positive integer, got {res!r}")
     check_levels(max_spp, min_spp, threshold)
-    if reference_spp < REFERENCE_CHUNK:
-        raise ValueError(f"reference_spp must be at least {REFERENCE_CHUNK}, got {reference_spp}")
+    if reference_spp < REFERENCE_CHUNK or reference_spp % REFERENCE_CHUNK:
+        raise ValueError(f"reference_spp must be a multiple of {REFERENCE_CHUNK}, got "
+                         f"{reference_spp}")
     name, xml = scenes.scene_file(scene)
     out = Path(out) if out is not None else Path("results") / name
     prepare_output(out)

@@ -7,15 +7,13 @@ half-written file behind.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
-from collections.abc import Iterator
-from pathlib import Path
 
 import matplotlib
 import numpy as np
 import OpenEXR
+
+from sampler.files import atomic_path  # noqa: F401  (re-exported: render writes through it)
 
 matplotlib.use("Agg")  # files only, never a window
 from matplotlib import colormaps  # noqa: E402  (after choosing the backend)
@@ -39,20 +37,6 @@ def to_srgb(image: np.ndarray) -> np.ndarray:
 def to_srgb8(image: np.ndarray) -> np.ndarray:
     """The preview rounded to 8 bits (what the PNG files hold)."""
     return np.round(to_srgb(image) * 255.0).astype(np.uint8)
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; rename it to ``path`` if the block succeeds."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def write_text(path: str | os.PathLike, text: str) -> None:

@@ -68,10 +68,15 @@ class AdaptiveIntegratorBase:
         if not develop:
             raise ValueError("the adaptive integrator always develops its image (develop=True)")
         if isinstance(sensor, int):
-            sensor = scene.sensors()[sensor]
+            sensors = scene.sensors()
+            if not 0 <= sensor < len(sensors):
+                raise ValueError(f"sensor must be an index below {len(sensors)}, got {sensor}")
+            sensor = sensors[sensor]
         sampler = sensor.sampler()
         max_spp = int(spp) if spp else sampler.sample_count()
         check_levels(max_spp, self.min_spp, self.threshold)
+        if spp:  # as mi.render does: the spp argument overrides the sampler's count
+            sampler.set_sample_count(max_spp)
         image, spp_map, wavefronts = render_levels(
             scene, sensor, sampler, self.nested, threshold=self.threshold, max_spp=max_spp,
             min_spp=self.min_spp, estimator=self.estimator, seed=int(seed),

@@ -34,9 +34,12 @@ def scene_file(scene: str) -> tuple[str, str]:
     if scene.endswith(".xml") or "/" in scene:
         path = Path(scene)
         try:
-            return path.stem, path.read_text(encoding="utf-8")
+            text = path.read_text(encoding="utf-8")
         except OSError as exc:
             raise ValueError(f"scene file {scene!r} cannot be read: {exc.strerror}") from None
+        # As mi.load_file does: meshes and textures named relative to the file resolve there.
+        mi.file_resolver().prepend(str(path.resolve().parent))
+        return path.stem, text
     resource = importlib.resources.files("scenes") / f"{scene}.xml"
     if not resource.is_file():
         raise ValueError(f"unknown scene {scene!r}; shipped scenes: {', '.join(available())}")

@@ -26,3 +26,6 @@ def register() -> None:
     from . import plugin
 
     plugin.register()
+
+
+__all__ = ["eliminate", "power_spectrum", "r_max", "register", "rho"]

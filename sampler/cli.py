@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import eliminate, power_spectrum, r_max, rho
+from .files import atomic_path
 
 
 class CliError(Exception):
@@ -33,15 +34,9 @@ class CliError(Exception):
 
 
 def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary name and rename, so an interrupted run leaves no half file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp" + path.suffix)
-    try:
+    """``write(tmp)`` to a temporary name, renamed to ``path`` once complete."""
+    with atomic_path(path) as tmp:
         write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def save_points(path: Path, points: np.ndarray) -> None:

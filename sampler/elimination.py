@@ -145,8 +145,12 @@ def run_stages(points, n, *, progressive=False, tiling=True, bounds=None, alpha=
     lo, hi = _check_bounds(bounds, dim_points)
     if not isinstance(tiling, (bool, np.bool_)) or not isinstance(progressive, (bool, np.bool_)):
         raise TypeError("tiling and progressive must be booleans")
-    if tiling and (np.any(x < lo) or np.any(x > hi)):
+    outside = bool(np.any(x < lo) or np.any(x > hi))
+    if tiling and outside:
         raise ValueError("points lie outside bounds; tiling needs every point inside the box")
+    if outside and d_max is None:
+        raise ValueError("points lie outside bounds, whose volume sets r_max and d_max; pass "
+                         "bounds that hold the points, or d_max")
     alpha = _check_real("alpha", alpha, positive=True)
     beta = _check_real("beta", beta)
     gamma = _check_real("gamma", gamma)
@@ -159,6 +163,9 @@ def run_stages(points, n, *, progressive=False, tiling=True, bounds=None, alpha=
     else:
         d_max = _check_real("d_max", d_max, positive=True)
     d_min = d_min_default(d_max, n, m, beta, gamma)
+    if d_min >= d_max and weight is None:
+        raise ValueError(f"beta={beta:g} makes the weight-limit distance 2 r_min >= d_max: every "
+                         f"pair weight would be 0 (use beta < {1 / (1 - (n / m) ** gamma):.3g})")
 
     members = np.broadcast_to(np.arange(m), (k_sets, m))
     offsets = (np.arange(k_sets) * m)[:, None]

@@ -20,6 +20,7 @@ import numpy as np
 
 from .dart import dart_throwing
 from .elimination import eliminate
+from .files import atomic_path
 from .stats import power_spectrum, rho
 from .weights import r_max
 
@@ -41,10 +42,9 @@ def _pyplot():
 
 def _save(fig, path: Path) -> str:
     """Write a figure atomically (temp name, then rename) and close it."""
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
     _pyplot().close(fig)
-    os.replace(tmp, path)
     return path.name
 
 
@@ -484,7 +484,6 @@ def run(out: Path | str = "results/figures", *, quick: bool = False, seed: int =
         bar.update()
     for path, text in ((out / "figures.json", json.dumps(results, indent=1, default=float)),
                        (out / "README.md", _notes(results))):
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            tmp.write_text(text)
     return results

@@ -31,13 +31,14 @@ import hashlib
 import math
 import os
 import sys
-import tempfile
 import threading
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from .files import atomic_path
 
 MODES = ("union2d", "joint")
 #: Independent 2D sets: pixel, lens, light, then two per further bounce (light, BSDF) for
@@ -163,8 +164,9 @@ def code_fingerprint() -> str:
 def cache_path(sample_count: int, seed: int, mode: str, ratio: float) -> Path:
     """File of one family in :func:`cache_dir`: the key and :func:`code_fingerprint` in its
     name."""
-    return cache_dir() / (f"sets-{code_fingerprint()}-{mode}-n{sample_count}-r{ratio:g}"
-                          f"-s{seed}-p{PAIR_SETS}-q{SINGLE_SETS}.npz")
+    # float.hex: two ratios that differ in any bit (and so may differ in M) never share a file.
+    return cache_dir() / (f"sets-{code_fingerprint()}-{mode}-n{sample_count}"
+                          f"-r{float(ratio).hex()}-s{seed}-p{PAIR_SETS}-q{SINGLE_SETS}.npz")
 
 
 def _checksum(pairs: np.ndarray, singles: np.ndarray) -> str:
@@ -177,16 +179,9 @@ def _checksum(pairs: np.ndarray, singles: np.ndarray) -> str:
 
 def _write(path: Path, family: SetFamily) -> None:
     """Atomic write: a temporary file in the same folder, then ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, pairs=family.pairs, singles=family.singles,
-                     checksum=np.array(_checksum(family.pairs, family.singles)))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        np.savez(f, pairs=family.pairs, singles=family.singles,
+                 checksum=np.array(_checksum(family.pairs, family.singles)))
 
 
 def _read(path: Path, sample_count: int) -> tuple[np.ndarray, np.ndarray] | None:

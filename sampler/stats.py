@@ -63,8 +63,9 @@ def rho(points: np.ndarray, *, tiling: bool = True, bounds=None):
             raise ValueError(f"bounds must be finite ((lo...), (hi...)) of shape (2, {dim}) "
                              f"with lo < hi, got {b.tolist()}")
         lo, hi = b
-    if tiling and (np.any(x < lo) or np.any(x > hi)):
-        raise ValueError("points lie outside bounds; tiling needs every point inside the box")
+    if np.any(x < lo) or np.any(x > hi):
+        raise ValueError("points lie outside bounds; the box sets r_max (and the period when "
+                         "tiling): pass bounds that hold the points")
     extent = hi - lo
     radius = r_max(dim, n, float(np.prod(extent)))
     out = np.empty((k_sets, 2))

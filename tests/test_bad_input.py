@@ -60,9 +60,20 @@ def test_outside_bounds_when_tiling():
         sampler.eliminate(points, 10)
     with pytest.raises(ValueError, match="outside bounds"):
         sampler.eliminate(P, 10, bounds=((0.2, 0.0), (1.0, 1.0)))
-    sampler.eliminate(points, 10, tiling=False)  # allowed without tiling
+    # Without tiling the box still sets r_max: outside points need bounds or d_max.
+    with pytest.raises(ValueError, match="outside bounds, whose volume sets r_max"):
+        sampler.eliminate(points, 10, tiling=False)
+    sampler.eliminate(points, 10, tiling=False, d_max=0.2)
+    sampler.eliminate(points, 10, tiling=False, bounds=((0, 0), (1.5, 1)))
     with pytest.raises(ValueError, match="outside bounds"):
         sampler.rho(points)
+    with pytest.raises(ValueError, match="outside bounds"):
+        sampler.rho(points, tiling=False)
+
+
+def test_beta_so_large_that_every_weight_vanishes():
+    with pytest.raises(ValueError, match="beta=3 makes the weight-limit distance"):
+        sampler.eliminate(P, 10, beta=3.0)
 
 
 @pytest.mark.parametrize("alpha", [0.0, -1.0, np.nan, np.inf])

@@ -7,7 +7,7 @@ import scipy.stats
 import sampler
 from sampler import sets
 
-mi = pytest.importorskip("mitsuba")
+import mitsuba as mi  # noqa: E402  (a hard dependency: a broken install must fail, not skip)
 import drjit as dr  # noqa: E402  (after mitsuba, which needs sampler's LLVM setup)
 
 N = 64
@@ -295,6 +295,8 @@ def test_render_spp_override_uses_a_set_of_that_size():
     sc = scene({"type": "elimination", "sample_count": 16}, {"type": "direct"}, res=4)
     image = render(sc, spp=32)
     assert np.all(np.isfinite(image)) and image.mean() > 0
+    used = sc.sensors()[0].sampler()
+    assert used.sample_count() == 32 and used.family().sample_count == 32
 
 
 def test_samples_per_pass_is_a_clear_error():

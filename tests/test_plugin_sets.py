@@ -150,3 +150,7 @@ def test_other_code_does_not_reuse_the_cache(monkeypatch):
     monkeypatch.setattr(sets, "generate", lambda *a, **k: calls.append(1) or generate(*a, **k))
     sets.load(4, seed=0)
     assert calls == [1] and sets.cache_path(4, 0, "union2d", sets.DEFAULT_RATIO) != old
+
+
+def test_close_ratios_get_their_own_cache_files():
+    assert sets.cache_path(64, 0, "union2d", 5.0) != sets.cache_path(64, 0, "union2d", 5.0000001)

@@ -159,6 +159,12 @@ def test_integrator_plugin_wraps_the_nested_integrator(scene):
     wrapped.integrator().set_callback(lambda i, spp, active, samples: levels.append(spp))
     mi.render(wrapped, spp=16)
     assert levels == [8, 16]
+    # spp above the sampler's count overrides it, as with mi.render's own integrators.
+    wrapped.integrator().set_callback(None)
+    mi.render(wrapped, spp=128)
+    assert (wrapped.integrator().last_spp == 128).all()
+    with pytest.raises(ValueError, match="sensor must be an index below 1"):
+        wrapped.integrator().render(wrapped, sensor=3)
 
 
 def test_integrator_plugin_checks_its_parameters():
@@ -178,3 +184,35 @@ def test_a_wider_reconstruction_filter_is_reported(dof_xml):
     scene = scenes.load(scenes.with_sampler(xml, {"type": "independent"}), res=8, spp=8)
     with pytest.warns(UserWarning, match="GaussianFilter reconstruction filter is not applied"):
         adaptive(scene, threshold=float("inf"), min_spp=2, max_spp=8)
+
+
+SCENE_WITH_TEXTURE = """<scene version="3.0.0">
+  <default name="res" value="16"/>
+  <default name="spp" value="4"/>
+  <integrator type="direct"/>
+  <sensor type="perspective">
+    <film type="hdrfilm"><integer name="width" value="$res"/><integer name="height" value="$res"/>
+      <rfilter type="box"/></film>
+    <sampler type="independent"><integer name="sample_count" value="$spp"/></sampler>
+    <transform name="to_world"><lookat origin="0,0,3" target="0,0,0" up="0,1,0"/></transform>
+  </sensor>
+  <emitter type="constant"/>
+  <shape type="rectangle"><bsdf type="diffuse">
+    <texture type="bitmap" name="reflectance"><string name="filename" value="tex.png"/></texture>
+  </bsdf></shape>
+</scene>"""
+
+
+def test_scene_file_resolves_assets_next_to_it(tmp_path, monkeypatch):
+    """A user's scene names its textures relative to itself, whatever the working directory."""
+    folder = tmp_path / "scene"
+    folder.mkdir()
+    (folder / "mine.xml").write_text(SCENE_WITH_TEXTURE)
+    texture = np.full((4, 4, 3), 0.5, dtype=np.float32)
+    mi.Bitmap(texture).convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.UInt8, True).write(
+        str(folder / "tex.png"))
+    monkeypatch.chdir(tmp_path)
+    name, xml = scenes.scene_file(str(folder / "mine.xml"))
+    image = adaptive(scenes.load(xml, res=16, spp=4), threshold=float("inf"), min_spp=2,
+                     max_spp=4).image
+    assert name == "mine" and image.shape == (16, 16, 3) and image.mean() > 0.05
