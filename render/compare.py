@@ -183,11 +183,12 @@ READING = """How to read this:
   samplers stratify more strongly per pixel, so at equal sample counts they can have the lower
   error. The table says by how much on each scene.
 - *Adaptive rendering*: only the elimination sampler has a per-pixel progressive sequence
-  that the loop can continue (`seed_lanes`); Mitsuba's samplers are re-seeded for every pass,
-  so a level of theirs is a fresh set rather than a continuation, and they behave like
-  `independent` there. The adaptive rows therefore compare the progressive ordering against
-  no ordering, which is the paper's point; `elimination_unordered` is the control with the very
-  same points.
+  that the loop can continue (`seed_lanes`). Mitsuba's samplers are seeded afresh for every
+  pass and told its samples per pixel, so each level of theirs is a stratified set of its own,
+  but a pixel's levels together are not one stratified set and the difference estimate
+  compares unrelated sets: in the loop they land between `independent` and the ordered
+  elimination sampler. `elimination_unordered` is the control with the very same points as the
+  ordered run.
 - *Missed pixels* are the direct measure of the estimate failing: pixels that stopped before
   64 spp although their true relative error is above the threshold.
 - *Spearman correlation* over all pixels is dominated by the large difference between easy and

@@ -201,8 +201,7 @@ class EliminationSamplerBase:
                           f"rounding up to {n}", RuntimeWarning, stacklevel=2)
         self._base.set_sample_count(self, n)
         if self._tables is None or self._tables.n != n:
-            self._tables = _Tables(sets.load(n, seed=self.m_family_seed, mode=self.m_mode,
-                                             ratio=self.m_ratio))
+            self._tables = _tables(n, self.m_family_seed, self.m_mode, self.m_ratio)
 
     def family(self) -> sets.SetFamily:
         """The shared sets this sampler serves (numpy arrays)."""
@@ -328,6 +327,18 @@ class EliminationSamplerBase:
         return (f"EliminationSampler[sample_count={self.sample_count()}, "
                 f"seed={self.m_family_seed}, ordered={self.m_ordered}, mode={self.m_mode}, "
                 f"ratio={self.m_ratio:g}]")
+
+
+_table_cache: dict[tuple, _Tables] = {}
+
+
+def _tables(n: int, seed: int, mode: str, ratio: float) -> _Tables:
+    """The device tables of one set family, uploaded once per variant and shared by every
+    sampler (and every clone and fork) that serves it."""
+    key = (mi.variant(), n, seed, mode, ratio)
+    if key not in _table_cache:
+        _table_cache[key] = _Tables(sets.load(n, seed=seed, mode=mode, ratio=ratio))
+    return _table_cache[key]
 
 
 def _int_param(props, name: str, default: int) -> int:

@@ -46,12 +46,28 @@ def test_progressive_prefix_is_the_stage_survivor_set():
 
 
 def test_progressive_default_keeps_first_stage_r_min():
-    """With weight limiting on, the prefix sets still nest and cover the selection."""
+    """With weight limiting on, the prefix sets still nest and cover the selection, every
+    halving multiplies d_max by 2**(1/D) and keeps the first stage's 2 r_min (Sec. 5.1)."""
+    from sampler.elimination import fast_stage, run_stages
+
     rng = np.random.default_rng(2)
-    points = rng.random((500, 2))
-    prog = sampler.eliminate(points, 100, progressive=True)
+    points = rng.random((500, 3))
+    calls = []
+
+    def spy(coords, ids, target, d_max, d_min, *rest):
+        calls.append((coords.shape[1], target, d_max, d_min))
+        return fast_stage(coords, ids, target, d_max, d_min, *rest)
+
+    prog = run_stages(points, 100, progressive=True, stage=spy)
     assert set(prog.tolist()) == set(sampler.eliminate(points, 100).tolist())
     assert len(set(prog.tolist())) == 100
+    assert [(size, target) for size, target, _, _ in calls] == [
+        (500, 100), (100, 50), (50, 25), (25, 12), (12, 6), (6, 3), (3, 1)]
+    first_d_max, first_d_min = calls[0][2], calls[0][3]
+    assert first_d_min == pytest.approx(first_d_max * (1 - (100 / 500) ** 1.5) * 0.65)
+    for k, (_, _, d_max, d_min) in enumerate(calls):
+        assert d_min == first_d_min
+        assert d_max == pytest.approx(first_d_max * 2 ** (k / 3))
 
 
 def test_bounds_scale_invariance():
