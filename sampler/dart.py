@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .elimination import _check_bounds, _check_real
+from . import checks
 from .neighbors import neighbor_graph
 
 
@@ -55,18 +55,14 @@ def dart_throwing(points: np.ndarray, r: float, *, n: int | None = None, tiling:
         As for :func:`sampler.eliminate`: toroidal distances in the ``bounds`` box (default
         the unit cube).
     """
-    x = np.asarray(points)
-    if x.dtype.kind not in "fiu" or x.dtype == np.bool_:
-        raise TypeError(f"points must be real numbers, got dtype {x.dtype}")
-    if x.ndim != 2 or x.size == 0:
-        raise ValueError(f"points must be a non-empty (M, D) array, got shape {x.shape}")
-    x = x.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(x)):
-        raise ValueError("points contain NaN or infinite coordinates")
-    r = _check_real("r", r, positive=True)
+    sets, batched = checks.point_sets(points)
+    if batched:
+        raise ValueError(f"points must be one (M, D) set, got shape {sets.shape}")
+    x = sets[0]
+    r = checks.real("r", r, positive=True)
     if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
         raise ValueError(f"n must be a positive integer or None, got {n!r}")
-    lo, hi = _check_bounds(bounds, x.shape[1])
+    lo, hi = checks.box(bounds, x.shape[1])
     if tiling and (np.any(x < lo) or np.any(x > hi)):
         raise ValueError("points lie outside bounds; tiling needs every point inside the box")
     if not tiling:

@@ -29,13 +29,11 @@ numba-built graph, with the same result.
 from __future__ import annotations
 
 import functools
-import math
-import numbers
 
 import numpy as np
 from numba import njit, prange
 
-from . import reference
+from . import checks, reference
 from .neighbors import (
     grid_layout,
     neighbor_graph,
@@ -139,10 +137,10 @@ def eliminate(
 def run_stages(points, n, *, progressive=False, tiling=True, bounds=None, alpha=8.0,
                beta=0.65, gamma=1.5, d_max=None, dimensions=None, weight=None, stage):
     """Validate, then run the elimination stage(s) with ``stage`` and order the output."""
-    x, batched = _check_points(points)
+    x, batched = checks.point_sets(points)
     k_sets, m, dim_points = x.shape
-    n = _check_count(n, m)
-    lo, hi = _check_bounds(bounds, dim_points)
+    n = checks.count(n, m)
+    lo, hi = checks.box(bounds, dim_points)
     if not isinstance(tiling, (bool, np.bool_)) or not isinstance(progressive, (bool, np.bool_)):
         raise TypeError("tiling and progressive must be booleans")
     outside = bool(np.any(x < lo) or np.any(x > hi))
@@ -151,17 +149,17 @@ def run_stages(points, n, *, progressive=False, tiling=True, bounds=None, alpha=
     if outside and d_max is None:
         raise ValueError("points lie outside bounds, whose volume sets r_max and d_max; pass "
                          "bounds that hold the points, or d_max")
-    alpha = _check_real("alpha", alpha, positive=True)
-    beta = _check_real("beta", beta)
-    gamma = _check_real("gamma", gamma)
-    dim = _check_dimensions(dimensions, dim_points)
+    alpha = checks.real("alpha", alpha, positive=True)
+    beta = checks.real("beta", beta)
+    gamma = checks.real("gamma", gamma)
+    dim = checks.dimensions(dimensions, dim_points)
     if weight is not None and not callable(weight):
         raise TypeError(f"weight must be callable or None, got {type(weight).__name__}")
     extent = hi - lo
     if d_max is None:
         d_max = 2.0 * r_max(dim, n, float(np.prod(extent)))
     else:
-        d_max = _check_real("d_max", d_max, positive=True)
+        d_max = checks.real("d_max", d_max, positive=True)
     d_min = d_min_default(d_max, n, m, beta, gamma)
     if d_min >= d_max and weight is None:
         raise ValueError(f"beta={beta:g} makes the weight-limit distance 2 r_min >= d_max: every "
@@ -425,67 +423,3 @@ def _eliminate_sets(x, set_size, count, extent, tiling, d_max, d2_max, d_min, al
         eliminated[k] = order[:count]
         survivors[k] = np.sort(order[count:])
     return eliminated, survivors
-
-
-def _check_points(points):
-    """(M, D) or (K, M, D) finite floats -> ((K, M, D) float64 array, batched?)."""
-    try:
-        x = np.asarray(points)
-    except (ValueError, TypeError) as err:  # ragged nested sequences
-        raise ValueError(f"points must be a rectangular (M, D) or (K, M, D) array: {err}")
-    if x.dtype.kind not in "fiu" or x.dtype == np.bool_:
-        raise TypeError(f"points must be real numbers, got dtype {x.dtype}")
-    if x.ndim not in (2, 3):
-        raise ValueError(f"points must have shape (M, D) or (K, M, D), got shape {x.shape}")
-    if x.size == 0:
-        raise ValueError(f"points is empty (shape {x.shape})")
-    x = x.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(x)):
-        raise ValueError("points contain NaN or infinite coordinates")
-    batched = x.ndim == 3
-    return (x if batched else x[None]), batched
-
-
-def _check_count(n, m):
-    if isinstance(n, (bool, np.bool_)) or not isinstance(n, numbers.Integral):
-        raise TypeError(f"n must be an integer, got {type(n).__name__}")
-    n = int(n)
-    if not 0 < n < m:
-        raise ValueError(f"n must satisfy 0 < n < M = {m} (the number of input points), got {n}")
-    return n
-
-
-def _check_real(name, value, *, positive=False):
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    value = float(value)
-    if not math.isfinite(value) or value < 0 or (positive and value == 0):
-        need = "positive" if positive else "non-negative"
-        raise ValueError(f"{name} must be {need} and finite, got {value}")
-    return value
-
-
-def _check_bounds(bounds, dim):
-    if bounds is None:
-        return np.zeros(dim), np.ones(dim)
-    try:
-        b = np.asarray(bounds, dtype=np.float64)
-    except (ValueError, TypeError) as err:
-        raise ValueError(f"bounds must be ((lo...), (hi...)) with {dim} numbers each: {err}")
-    if b.shape != (2, dim):
-        raise ValueError(f"bounds must have shape (2, {dim}) = ((lo...), (hi...)), got {b.shape}")
-    if not np.all(np.isfinite(b)):
-        raise ValueError("bounds must be finite")
-    if np.any(b[1] <= b[0]):
-        raise ValueError(f"bounds must have lo < hi on every axis, got lo={b[0]}, hi={b[1]}")
-    return b[0], b[1]
-
-
-def _check_dimensions(dimensions, dim_points):
-    if dimensions is None:
-        return dim_points
-    if isinstance(dimensions, (bool, np.bool_)) or not isinstance(dimensions, numbers.Integral):
-        raise TypeError(f"dimensions must be an integer, got {type(dimensions).__name__}")
-    if not 1 <= dimensions <= dim_points:
-        raise ValueError(f"dimensions must be in 1..{dim_points} (the points' D), got {dimensions}")
-    return int(dimensions)

@@ -16,21 +16,10 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
+from . import checks
 from .weights import r_max
 
 _SPECTRUM_CHUNK = 4096  # points per matrix product in power_spectrum
-
-
-def _as_sets(points, name="points"):
-    x = np.asarray(points)
-    if x.dtype.kind not in "fiu" or x.dtype == np.bool_:
-        raise TypeError(f"{name} must be real numbers, got dtype {x.dtype}")
-    if x.ndim not in (2, 3) or x.size == 0:
-        raise ValueError(f"{name} must be a non-empty (N, D) or (K, N, D) array, got {x.shape}")
-    x = x.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"{name} contain NaN or infinite coordinates")
-    return (x if x.ndim == 3 else x[None]), x.ndim == 3
 
 
 def nearest_neighbor_distances(x: np.ndarray, *, tiling: bool, lo: np.ndarray,
@@ -51,18 +40,11 @@ def rho(points: np.ndarray, *, tiling: bool = True, bounds=None):
     ``bounds`` (default the unit cube) gives the domain volume for ``r_max(D, N, volume)`` and,
     with ``tiling``, the period of the toroidal distance.
     """
-    x, batched = _as_sets(points)
+    x, batched = checks.point_sets(points)
     k_sets, n, dim = x.shape
     if n < 2:
         raise ValueError(f"rho needs at least 2 points per set, got {n}")
-    if bounds is None:
-        lo, hi = np.zeros(dim), np.ones(dim)
-    else:
-        b = np.asarray(bounds, np.float64)
-        if b.shape != (2, dim) or not np.all(np.isfinite(b)) or np.any(b[1] <= b[0]):
-            raise ValueError(f"bounds must be finite ((lo...), (hi...)) of shape (2, {dim}) "
-                             f"with lo < hi, got {b.tolist()}")
-        lo, hi = b
+    lo, hi = checks.box(bounds, dim)
     if np.any(x < lo) or np.any(x > hi):
         raise ValueError("points lie outside bounds; the box sets r_max (and the period when "
                          "tiling): pass bounds that hold the points")
@@ -102,7 +84,7 @@ def radial_statistics(power: np.ndarray, frequencies: np.ndarray):
 
 def power_spectrum(points: np.ndarray, res: int = 256) -> Spectrum:
     """Periodogram of a 2D set in the unit square (a (K, N, 2) batch: averaged over sets)."""
-    x, _ = _as_sets(points)
+    x, _ = checks.point_sets(points)
     if x.shape[2] != 2:
         raise ValueError(f"power_spectrum needs 2D points, got dimension {x.shape[2]}")
     if isinstance(res, bool) or not isinstance(res, (int, np.integer)) or res < 2:
