@@ -110,6 +110,13 @@ def fig3_dart_throwing(rng: np.random.Generator, trials: int, out: Path) -> dict
     return result
 
 
+def _selected(x: np.ndarray, n: int, beta: float) -> np.ndarray:
+    """The ``n`` samples elimination keeps of each set in ``x`` (K, M, D); all if M = n."""
+    if x.shape[1] == n:
+        return x
+    return np.take_along_axis(x, eliminate(x, n, beta=beta)[:, :, None], axis=1)
+
+
 def fig5_radial_spectra(rng: np.random.Generator, trials: int, out: Path) -> dict:
     """Fig. 5: radially averaged power of 1000 samples for M/N = 1 ... 5, beta = 0 and 0.65."""
     n, res = 1000, 128
@@ -122,8 +129,7 @@ def fig5_radial_spectra(rng: np.random.Generator, trials: int, out: Path) -> dic
         for ratio in ratios:
             m = int(round(ratio * n))
             x = rng.random((trials, m, 2))
-            pts = x if m == n else np.take_along_axis(
-                x, eliminate(x, n, beta=beta)[:, :, None], axis=1)
+            pts = _selected(x, n, beta)
             spectrum = power_spectrum(pts, res)
             curves[ratio] = spectrum.radial_power[1:].tolist()
             ax.plot(spectrum.radius[1:], spectrum.radial_power[1:], label=f"M/N = {ratio:g}")
@@ -144,8 +150,7 @@ def _rho_curve(rng, trials, n, dim, ratios, beta) -> np.ndarray:
     for ratio in ratios:
         m = int(round(ratio * n))
         x = rng.random((trials, m, dim))
-        pts = x if m == n else np.take_along_axis(
-            x, eliminate(x, n, beta=beta)[:, :, None], axis=1)
+        pts = _selected(x, n, beta)
         means.append(np.mean(rho(pts), axis=1))
     return np.array(means)
 
