@@ -252,8 +252,7 @@ def headline(rows: list[dict]) -> list[dict]:
         for entry in speedups(per_method):
             costs = entry["costs"]
             rivals = [m for m in costs if _is_rival(m)]
-            best_adaptive = min(rivals, key=lambda m: (costs[m]["samples"].cost is None,
-                                                       costs[m]["samples"].cost or 0.0, m),
+            best_adaptive = min(rivals, key=lambda m: _rank(costs[m]["samples"]) + (m,),
                                 default=None)
             row = {"scene": scene, "metric": "relmse", "target_spp": entry["spp"],
                    "target": entry["target"], "best_uniform": entry["best_uniform"],
@@ -269,6 +268,13 @@ def headline(rows: list[dict]) -> list[dict]:
                     "word": _verdict(costs, against, axis).word} for axis in AXES}
             out.append(row)
     return out
+
+
+def _rank(r: Reach) -> tuple[bool, float]:
+    """Order of rivals: the cheapest that reaches the target, else the one that came closest."""
+    if r.cost is not None:
+        return False, r.cost
+    return True, math.inf if r.closest is None else r.closest
 
 
 # ---- report ------------------------------------------------------------------------------

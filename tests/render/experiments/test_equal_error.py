@@ -300,6 +300,19 @@ def test_end_to_end_on_rendered_rows(tmp_path):
     assert h64["best_adaptive"] == "adaptive-independent"
 
 
+def test_best_adaptive_rival_that_reaches_no_target_is_the_closest():
+    # Target 0.5 / (256 P) (uniform sobol at 256 spp); the rivals stop at 128 spp: pmj02 ends
+    # 1.6x above the target, independent 8x. Catches a pick by name (independent sorts first)
+    # that would call the farthest rival the best one.
+    levels = THRESHOLD_LEVELS[:-1]
+    rows = (uniform("uniform-elimination", 1.0) + uniform("uniform-sobol", 0.5)
+            + adaptive("adaptive-elimination", 0.25, levels) + adaptive("adaptive-pmj02", 0.4, levels)
+            + adaptive("adaptive-independent", 2.0, levels))
+    h256 = ee.headline(rows)[1]
+    assert h256["best_adaptive"] == "adaptive-pmj02"
+    assert h256["vs_best_adaptive"]["samples"]["speedup"] is None
+
+
 def test_best_uniform_counts_only_samplers_that_took_the_spp():
     """Catches a target set by a sampler that rounded 64 spp up (Mitsuba's orthogonal takes
     121): its lower error was bought with more samples, so it is no error "at 64 spp"."""
