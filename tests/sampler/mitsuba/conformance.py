@@ -142,7 +142,13 @@ def check_uniform_over_pixels(name: str, pixels: int = 2048, sample_count: int =
     """Chi-square over many pixels: every dimension, cross pairings of dimensions and the
     4-sample prefixes are uniform (catches a bias of a scramble, a pairing of dimensions that
     shares one permutation)."""
-    a, b, c, d, one = render_draws(make(name, sample_count), pixels, "22221", seed=5)
+    check_uniform_draws(*render_draws(make(name, sample_count), pixels, "22221", seed=5))
+
+
+def check_uniform_draws(a, b, c, d, one) -> None:
+    """Four 2D draws and one 1D draw of shape (pixels, samples, dims) pass the chi-square
+    tests of uniformity: each 2D draw and its 4-sample prefixes, two cross pairings of
+    dimensions, a 2D against the 1D draw, and the 1D draw alone."""
     bins = 16
 
     def p_value(x, y):

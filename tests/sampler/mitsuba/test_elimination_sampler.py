@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
-import scipy.stats
 
 import sampler
 from sampler.mitsuba import sets
-from tests.sampler.mitsuba.conformance import render, scene
+from tests.sampler.mitsuba.conformance import check_uniform_draws, render, scene
 
 import mitsuba as mi  # noqa: E402  (a hard dependency: a broken install must fail, not skip)
 import drjit as dr  # noqa: E402  (after mitsuba, which needs sampler's LLVM setup)
@@ -124,23 +123,9 @@ def test_seed_lanes_checks_its_arguments():
 @pytest.mark.parametrize("mode, ordered", [("union2d", True), ("union2d", False),
                                            ("joint", True)])
 def test_uniform_histograms(mode, ordered):
-    """Chi-square over 4096 pixels: every dimension, a cross pairing, and 4-sample prefixes."""
-    pixels = 4096
-    a, b, c, d, one = draw(make(mode=mode, ordered=ordered), pixels,
-                           calls=("2d", "2d", "2d", "2d", "1d"), seed=5)
-    bins = 16
-
-    def p_value(x, y):
-        h, _, _ = np.histogram2d(x.ravel(), y.ravel(), bins=bins, range=[[0, 1], [0, 1]])
-        return scipy.stats.chisquare(h.ravel()).pvalue
-
-    for q in (a, b, c, d):
-        assert p_value(q[..., 0], q[..., 1]) > 1e-4
-        assert p_value(q[:, :4, 0], q[:, :4, 1]) > 1e-4
-    assert p_value(a[..., 0], b[..., 0]) > 1e-4  # pixel x against lens x
-    assert p_value(b[..., 1], c[..., 0]) > 1e-4  # lens y against light x
-    h, _ = np.histogram(one.ravel(), bins=64, range=(0, 1))
-    assert scipy.stats.chisquare(h).pvalue > 1e-4
+    """Chi-square over 4096 pixels: every dimension, cross pairings, and 4-sample prefixes."""
+    check_uniform_draws(*draw(make(mode=mode, ordered=ordered), 4096,
+                              calls=("2d", "2d", "2d", "2d", "1d"), seed=5))
 
 
 def test_neighbouring_pixels_uncorrelated():
