@@ -47,6 +47,7 @@ import numpy as np
 from sampler import checks
 
 from .estimators import check_estimator, relative_error
+from .splat import splat_groups
 
 #: The one documented threshold on the estimated relative error, used for every scene.
 DEFAULT_THRESHOLD = 0.0035
@@ -199,7 +200,9 @@ class Splat:
     sample) is not summed but set from the spp at the end, and for an RGB film the
     luminance sums the estimator needs are those of the colour sums (``luminance`` is
     linear), so a sample costs three atomic adds. Else the passes are kept and splatted
-    through ``mi.ImageBlock.put`` with the film's filter once ``N_p`` is known.
+    with the film's filter (:func:`render.splat.splat_groups`, one lane per pixel) once
+    ``N_p`` is known; the pass that ends at ``max_spp`` as soon as it is traced
+    (:meth:`end_pass`).
     """
 
     def __init__(self, film: mi.Film, frame: Frame, n_channels: int, max_spp: int, *,
@@ -212,33 +215,53 @@ class Splat:
         self.max_spp = max_spp
         self.sums = dr.zeros(mi.Float, frame.pixels * n_channels) if self.box else None
         self.passes: list[Pass] = []
-        #: Filtered samples of the pass that ends at max_spp, already weighted.
-        self.final: mi.ImageBlock | None = None
+        #: Passes that end at max_spp, to be splatted by end_pass.
+        self.final: list[Pass] = []
+        block = self._new_block()
+        border = block.border_size()
+        #: The filtered block's pixel grid (border included) and its film pixel (0, 0).
+        self.size = (block.size()[0] + 2 * border, block.size()[1] + 2 * border)
+        self.origin = (block.offset()[0] - border, block.offset()[1] - border)
+        self.border = block.has_border()
+        #: Filtered samples of the passes that end at max_spp, already weighted.
+        self.filtered = (None if self.box else
+                         dr.zeros(mi.Float, self.size[0] * self.size[1] * n_channels))
 
     def add(self, pixel: mi.UInt32, pos: mi.Point2f, values: list, active: mi.UInt32,
             count: int, *, last: bool) -> None:
         """Add one pass's samples (``pixel``: each lane's pixel on the sampled grid).
 
-        ``last``: the pass ends at ``max_spp``, so every one of its pixels stops there and a
-        filtered splat needs no storage: its samples go into the block at once."""
+        ``last``: the pass ends at ``max_spp``, so every one of its pixels stops there: its
+        samples are splatted by the next :meth:`end_pass` and need no storage after it."""
         if self.box:
             for c, value in enumerate(values):
                 if c != self.weight_index:
                     dr.scatter_add(self.sums, value, pixel * self.n_channels + c, mode=LOCAL)
-        elif last:
-            if self.final is None:
-                self.final = self._new_block()
-            weight = dr.opaque(mi.Float, 1.0 / self.max_spp)
-            self.final.put(pos, [v * weight for v in values])
-        else:
-            dr.schedule(pos, values)  # traced by the pass's kernel, read by the splat
-            self.passes.append(Pass(active, count, pos, values))
+            return
+        dr.schedule(pos, values)  # traced by the pass's kernel, read by the splat
+        (self.final if last else self.passes).append(Pass(active, count, pos, values))
+
+    def end_pass(self) -> None:
+        """Splat the passes that ended at ``max_spp`` (call once a pass's every other
+        output is recorded: the splat launches the pass's kernel)."""
+        weight = dr.opaque(mi.Float, 1.0 / self.max_spp)
+        for p in self.final:
+            self._splat(self.filtered, p, weight)
+        self.final = []
+
+    def _splat(self, target: mi.Float, p: Pass, weight) -> None:
+        """Add pass ``p`` to ``target``, its pixels' sums times ``weight``."""
+        y = p.active // self.frame.width
+        x = p.active - y * self.frame.width
+        corner = mi.Point2i(mi.Int32(x), mi.Int32(y)) + (
+            mi.ScalarVector2i(self.film.crop_offset()) - self.frame.border)
+        splat_groups(target, self.size, self.n_channels, self.film.rfilter(), self.origin,
+                     p.pos, p.values, corner, p.count, weight)
 
     def _new_block(self) -> mi.ImageBlock:
         """An empty block of the film, placed and configured as ``mi.render`` does."""
         block = self.film.create_block()
         block.set_offset(self.film.crop_offset())
-        block.set_coalesce(block.coalesce() and self.max_spp >= 4)
         return block
 
     def luminance_sums(self, pixels: mi.UInt32) -> mi.Float:
@@ -251,23 +274,19 @@ class Splat:
         """The film's image block holding every sample so far, pixel ``p`` weighted by
         ``1 / spp[p]`` (lazy: evaluated when developed)."""
         film, frame = self.film, self.frame
-        block = self._new_block()
         if self.box:
             sums = mi.Float(self.sums)  # a copy: more levels may still add to self.sums
             pixel = dr.arange(mi.UInt32, frame.pixels)
             dr.scatter(sums, mi.Float(spp), pixel * self.n_channels + self.weight_index)
             shape = (frame.height, frame.width, self.n_channels)
-            return mi.ImageBlock(mi.TensorXf(sums, shape), offset=film.crop_offset(),
-                                 rfilter=film.rfilter(), border=block.has_border())
-        if self.final is not None:
-            block.put_block(self.final)
-        inv_spp = dr.rcp(mi.Float(spp))
-        for p in self.passes:
-            lane = dr.arange(mi.UInt32, dr.width(p.active) * p.count)
-            pixel = dr.gather(mi.UInt32, p.active, lane >> _log2(p.count))
-            weight = dr.gather(mi.Float, inv_spp, pixel)
-            block.put(p.pos, [v * weight for v in p.values])
-        return block
+        else:
+            sums = mi.Float(self.filtered)  # a copy, likewise
+            inv_spp = dr.rcp(mi.Float(spp))
+            for p in self.passes:
+                self._splat(sums, p, dr.gather(mi.Float, inv_spp, p.active))
+            shape = (self.size[1], self.size[0], self.n_channels)
+        return mi.ImageBlock(mi.TensorXf(sums, shape), offset=film.crop_offset(),
+                             rfilter=film.rfilter(), border=self.border)
 
 
 def _log2(n: int) -> mi.UInt32:
@@ -491,6 +510,7 @@ def render_levels(scene: mi.Scene, sensor: mi.Sensor, sampler: mi.Sampler,
             lanes += _trace_pass(scene, sensor, sampler, integrator, frame, splat, active, sub,
                                  chunk, seed, stream, max_spp, acc,
                                  last=start + count == max_spp)
+            splat.end_pass()
             if chunk < count:
                 dr.eval(acc, splat.sums)
         wavefronts.append(lanes)
