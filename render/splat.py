@@ -35,8 +35,20 @@ EXPAND_LIMIT = 2**26
 
 def footprint_radius(rfilter: mi.ReconstructionFilter) -> int:
     """``n``: a sample splats into the ``(2n + 1)^2`` pixels around its own (as
-    ``ImageBlock.put``), ``n = ceil(radius - 1/2)``."""
-    return max(0, math.ceil(rfilter.radius() - 0.5))
+    ``ImageBlock.put``), ``n = ceil(radius - 1/2)``; 0 for ``box``."""
+    return 0 if rfilter.is_box_filter() else max(0, math.ceil(rfilter.radius() - 0.5))
+
+
+def _weights(rfilter: mi.ReconstructionFilter, rel: mi.Float, taps: int) -> list:
+    """Filter weights at ``rel``, ``rel + 1``, ... (``taps`` of them), accumulated as
+    ``ImageBlock.put`` does, for equal rounding; ``box``: 1 (a sample's own pixel)."""
+    if rfilter.is_box_filter():
+        return [mi.Float(1.0)]
+    out = []
+    for _ in range(taps):
+        out.append(rfilter.eval(rel))
+        rel = rel + 1.0
+    return out
 
 
 def splat_groups(target: mi.Float, size: tuple[int, int], n_channels: int,
@@ -68,11 +80,7 @@ def splat_groups(target: mi.Float, size: tuple[int, int], n_channels: int,
         p = dr.gather(mi.Point2f, pos, lane)
         v = [dr.gather(mi.Float, value, lane) for value in values]
         rel = base - p
-        wx, wy = [], []
-        for _ in range(taps):  # accumulated as ImageBlock.put does, for equal rounding
-            wx.append(rfilter.eval(rel.x))
-            wy.append(rfilter.eval(rel.y))
-            rel += 1.0
+        wx, wy = _weights(rfilter, rel.x, taps), _weights(rfilter, rel.y, taps)
         out = []
         for j in range(taps):
             for i in range(taps):
