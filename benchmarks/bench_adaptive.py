@@ -39,6 +39,8 @@ import mitsuba as mi
 
 SPP = 64
 FILTERS = ("box", "gaussian")
+#: Fewest operations of a trace or splat kernel (the estimate kernel has about 110).
+SPLAT_OPS = 500
 
 
 def load_scenes(res: int) -> dict[str, tuple[str, mi.Scene]]:
@@ -84,34 +86,70 @@ def time_all(jobs: dict, repeats: int) -> tuple[dict, dict]:
     return best, outputs
 
 
-def profile_levels(scene: mi.Scene) -> dict:
-    """Kernel history of one warm adaptive render at the default threshold, per level."""
-    from render.adaptive import DEFAULT_THRESHOLD, adaptive
+def profile_levels(scene: mi.Scene, threshold: float) -> dict:
+    """Kernel history of one warm adaptive render at ``threshold``, per level and by part.
 
-    adaptive(scene, threshold=DEFAULT_THRESHOLD, max_spp=SPP, seed=0)
+    Kernels are told apart by what they compute: a level's trace kernel has as many lanes
+    as the level traced samples and at least ``SPLAT_OPS`` operations (~1800); a filtered
+    splat kernel is any other with one lane per sample (``ImageBlock.put``) or at least
+    ``SPLAT_OPS`` operations (:func:`render.splat.splat_groups`, one lane per pixel of a
+    pass, a loop over its samples); the rest (estimate, dilation, compaction, development,
+    memsets) is ``other``. A host sync is one ``dr.compress``: a Compress entry not right
+    after a BlockPrefixReduce (a large compress lists count, prefix sum, write).
+    """
+    from render.adaptive import adaptive
+
+    adaptive(scene, threshold=threshold, max_spp=SPP, seed=0)
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     dr.kernel_history()  # clears
     t0 = time.perf_counter()
-    result = adaptive(scene, threshold=DEFAULT_THRESHOLD, max_spp=SPP, seed=0)
+    result = adaptive(scene, threshold=threshold, max_spp=SPP, seed=0)
     seconds = time.perf_counter() - t0
     history = dr.kernel_history()
     dr.set_flag(dr.JitFlag.KernelHistory, False)
     jit = [k for k in history if k["type"] == dr.KernelType.JIT]
-    trace_ms = sorted((k.get("execution_time", 0.0) for k in jit), reverse=True)[:result.passes]
+    sizes = set(result.wavefronts)
+    trace = [k for k in jit if k["size"] in sizes and k["operation_count"] >= SPLAT_OPS]
+    splat = [k for k in jit if k not in trace
+             and (k["size"] in sizes or k["operation_count"] >= SPLAT_OPS)]
+    syncs = sum(k["type"] == dr.KernelType.Compress
+                and (i == 0 or history[i - 1]["type"] != dr.KernelType.BlockPrefixReduce)
+                for i, k in enumerate(history))
+    ms = lambda ks: sum(k.get("execution_time", 0.0) for k in ks)  # noqa: E731
     levels = result.passes
     return {
         "levels": levels,
         "seconds": round(seconds, 4),
-        "kernels_per_level": round(len(history) / levels, 1),
-        "jit_kernels_per_level": round(len(jit) / levels, 1),
-        # The history lists two Compress entries (count, then write) per dr.compress.
-        "host_syncs_per_level": round(sum(k["type"] == dr.KernelType.Compress
-                                          for k in history) / 2 / levels, 2),
+        "kernels_per_level": round(len(history) / levels, 2),
+        "jit_kernels_per_level": round(len(jit) / levels, 2),
+        "host_syncs_per_level": round(syncs / levels, 2),
         "recompiles": sum(not k.get("cache_hit", True) for k in jit),
         "codegen_ms_per_level": round(sum(k.get("codegen_time", 0.0) for k in jit) / levels, 2),
-        "trace_kernels_ms": round(sum(trace_ms), 1),
-        "outside_trace_ms_per_level": round((seconds * 1e3 - sum(trace_ms)) / levels, 2),
+        "trace_kernels_ms": round(ms(trace), 1),
+        "splat_kernels_ms": round(ms(splat), 1),
+        "other_kernels_ms": round(ms(history) - ms(trace) - ms(splat), 1),
+        "outside_trace_ms_per_level": round((seconds * 1e3 - ms(trace)) / levels, 2),
     }
+
+
+def empty_level_ms(xml: str, repeats: int) -> dict:
+    """Wall time of one level that traces almost nothing: the renderer's fixed cost a level.
+
+    An 8 x 8 image at threshold 0 takes every level (8, 16, 32, 64 spp) on 64 pixels, so
+    its time is the fixed cost (recording and launching the level's kernels, the estimate,
+    dilation and compaction, the host sync), plus one development at the end.
+    """
+    from render.adaptive import adaptive
+    from render.experiments import scenes
+
+    scene = scenes.load(scenes.with_sampler(xml, {"type": "elimination"}), res=8, spp=SPP)
+    adaptive(scene, threshold=0.0, max_spp=SPP, seed=0)
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = adaptive(scene, threshold=0.0, max_spp=SPP, seed=0)
+        best = min(best, time.perf_counter() - t0)
+    return {"levels": result.passes, "ms_per_level": round(1e3 * best / result.passes, 2)}
 
 
 def quality(xml: str, res: int, outputs: dict) -> dict:
@@ -128,6 +166,8 @@ def quality(xml: str, res: int, outputs: dict) -> dict:
 
 
 def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool) -> dict:
+    from render.adaptive import DEFAULT_THRESHOLD
+
     scenes = load_scenes(res)
     jobs = {(f, name): job for f, (_, scene) in scenes.items()
             for name, job in renders(scene).items()}
@@ -144,8 +184,11 @@ def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool) -> 
             row["relmse_ratio"] = round(q["adaptive"]["relmse"] / q["uniform"]["relmse"], 4)
             row["flip_ratio"] = round(q["adaptive"]["flip"] / q["uniform"]["flip"], 4)
         if with_profile:
-            row["profile"] = profile_levels(scenes[f][1])
+            row["profile"] = profile_levels(scenes[f][1], DEFAULT_THRESHOLD)
+            row["profile_threshold_0"] = profile_levels(scenes[f][1], 0.0)
         out[f] = row
+    if with_profile:
+        out["empty_level"] = empty_level_ms(scenes["box"][0], repeats)
     out["imageblock_over_box_equal_samples"] = round(
         best[("gaussian", "adaptive_all")] / best[("box", "adaptive_all")], 4)
     out["mi_render_gaussian_over_box"] = round(
