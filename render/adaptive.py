@@ -15,8 +15,10 @@ estimate, dilate) serve every pass and every render.
 
 Samples go through the film as with ``mi.render``: each camera sample is made into the
 film's channels (R, G, B, [A], W, then the nested integrator's AOVs; spectral, mono and
-polarized spectra converted as Mitsuba's ``SamplingIntegrator`` does) and splatted into an
-``mi.ImageBlock`` with the film's reconstruction filter; ``film.develop()`` makes the image.
+polarized spectra converted as Mitsuba's ``SamplingIntegrator`` does) and splatted into the
+film's image block with its reconstruction filter, the weights and pixels of
+``mi.ImageBlock.put`` (:mod:`render.splat`, one lane per pixel); ``film.develop()`` makes
+the image.
 Under non-uniform sample counts each sample ``s`` of pixel ``p`` is weighted by its filter
 weight times ``1 / N_p`` (inverse sample density), so a developed pixel is
 
@@ -25,9 +27,10 @@ weight times ``1 / N_p`` (inverse sample density), so a developed pixel is
 
 the filter applied to per-pixel estimates, not a filter-weighted average in which a heavily
 sampled neighbour outweighs the pixel's own samples. ``N_p`` is known only when ``p`` stops,
-so a wider filter keeps each pass's samples (position and channel values, ``4 (C + 1)`` bytes
+so a wider filter keeps each pass's samples (position and channel values, ``4 (C + 2)`` bytes
 for ``C`` channels) and splats them once at the end, except those of the pass that ends at
-``max_spp``, whose pixels all stop there: they are splatted at once with ``1 / max_spp``.
+``max_spp``, whose pixels all stop there: they are splatted right after that pass with
+``1 / max_spp``.
 The ``box`` filter needs no weights (a sample lands in its own pixel only) and sums channels
 per pixel as the samples come. The error estimate always uses the pixel's own samples only (its luminance sums), whatever the
 filter.
