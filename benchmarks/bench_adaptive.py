@@ -10,13 +10,16 @@ On the default scene (``dof``, thin lens, ``direct``) with ``<sampler type="elim
 
 Every render runs once cold, then ``--repeats`` warm rounds interleaved over all of them (a
 slow spell on a shared machine hits every configuration alike); a time is the fastest warm
-run. Reported as ratios within the run: adaptive / uniform (time and samples), the gaussian
-(ImageBlock) path / the box path at equal samples, and, with ``--quality``, relMSE and FLIP of
-uniform and adaptive with the gaussian filter against a 4096-spp reference with the same
-filter (cached in the set cache folder, as the
-experiment caches its own, :func:`render.experiments.experiment.reference`). ``--profile``
-adds the fixed cost of one level from Dr.Jit's kernel history: kernels launched, host syncs
-(``dr.compress``) and codegen (recompiles) per level, and the time outside the trace kernels.
+run, in wall seconds and in CPU seconds of the process (steadier under load, see
+:func:`time_all`). Reported as ratios within the run: adaptive / uniform (time and samples),
+the gaussian (filtered splat) path / the box path at equal samples, and, with ``--quality``,
+relMSE and FLIP of uniform and adaptive with the gaussian filter against a 4096-spp
+reference with the same filter (cached in the set cache folder, as the experiment caches its
+own, :func:`render.experiments.experiment.reference`). ``--profile`` adds, from Dr.Jit's
+kernel history of one warm render at the default threshold and one at threshold 0, the
+kernel time of the trace, the filtered splat and the rest, kernels launched, host syncs
+(``dr.compress``) and codegen per level, recompiles, and the time outside the trace kernels;
+and the wall time of a level that traces almost nothing (:func:`empty_level_ms`).
 
     python benchmarks/bench_adaptive.py [--res 256 512] [--repeats 7] [--quality] [--profile]
                                         [--json OUT.json]
@@ -74,16 +77,24 @@ def renders(scene: mi.Scene) -> dict:
             "adaptive_all": adaptive_at(0.0)}
 
 
-def time_all(jobs: dict, repeats: int) -> tuple[dict, dict]:
-    """Cold run of every job, then ``repeats`` interleaved warm rounds: best seconds, outputs."""
+def time_all(jobs: dict, repeats: int) -> tuple[dict, dict, dict]:
+    """Cold run of every job, then ``repeats`` interleaved warm rounds: best wall seconds,
+    best CPU seconds of the process (all its threads), outputs.
+
+    CPU time counts only the time the process ran, so it varies less than wall time on a
+    shared machine; it weighs single-threaded parts (Python, kernel recording) by one thread
+    and the kernels by all of them, so it under-counts the fixed cost of a level.
+    """
     outputs = {name: job() for name, job in jobs.items()}
     best = {name: math.inf for name in jobs}
+    cpu = dict(best)
     for _ in range(repeats):
         for name, job in jobs.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             job()
             best[name] = min(best[name], time.perf_counter() - t0)
-    return best, outputs
+            cpu[name] = min(cpu[name], time.process_time() - c0)
+    return best, cpu, outputs
 
 
 def profile_levels(scene: mi.Scene, threshold: float) -> dict:
@@ -171,12 +182,14 @@ def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool) -> 
     scenes = load_scenes(res)
     jobs = {(f, name): job for f, (_, scene) in scenes.items()
             for name, job in renders(scene).items()}
-    best, outputs = time_all(jobs, repeats)
+    best, cpu, outputs = time_all(jobs, repeats)
     out = {}
     for f in FILTERS:
-        row = {name: {"seconds": round(best[(f, name)], 4), "samples": outputs[(f, name)][1]}
+        row = {name: {"seconds": round(best[(f, name)], 4), "cpu_seconds": round(cpu[(f, name)], 4),
+                      "samples": outputs[(f, name)][1]}
                for name in ("uniform", "adaptive", "adaptive_all")}
         row["time_ratio"] = round(best[(f, "adaptive")] / best[(f, "uniform")], 4)
+        row["cpu_ratio"] = round(cpu[(f, "adaptive")] / cpu[(f, "uniform")], 4)
         row["sample_ratio"] = round(outputs[(f, "adaptive")][1] / outputs[(f, "uniform")][1], 4)
         if with_quality and f == "gaussian":  # the filter the quality target is set for
             q = quality(scenes[f][0], res, {n: outputs[(f, n)] for n in ("uniform", "adaptive")})
@@ -193,17 +206,23 @@ def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool) -> 
         best[("gaussian", "adaptive_all")] / best[("box", "adaptive_all")], 4)
     out["mi_render_gaussian_over_box"] = round(
         best[("gaussian", "uniform")] / best[("box", "uniform")], 4)
+    out["cpu_imageblock_over_box_equal_samples"] = round(
+        cpu[("gaussian", "adaptive_all")] / cpu[("box", "adaptive_all")], 4)
+    out["cpu_mi_render_gaussian_over_box"] = round(
+        cpu[("gaussian", "uniform")] / cpu[("box", "uniform")], 4)
     return out
 
 
 def table(results: dict) -> str:
-    rows = ["| res | filter | uniform s | adaptive s | time % | samples % | relMSE x | FLIP x |",
-            "|---:|---|---:|---:|---:|---:|---:|---:|"]
+    rows = ["| res | filter | uniform s | adaptive s | time % | CPU time % | samples % "
+            "| relMSE x | FLIP x |",
+            "|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
     for res, r in results.items():
         for f in FILTERS:
             x = r[f]
             rows.append(f"| {res} | {f} | {x['uniform']['seconds']:.3f} "
                         f"| {x['adaptive']['seconds']:.3f} | {100 * x['time_ratio']:.1f} "
+                        f"| {100 * x['cpu_ratio']:.1f} "
                         f"| {100 * x['sample_ratio']:.1f} | {x.get('relmse_ratio', math.nan):.3f} "
                         f"| {x.get('flip_ratio', math.nan):.3f} |")
     return "\n".join(rows) + "\n"
