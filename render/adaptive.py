@@ -32,8 +32,8 @@ for ``C`` channels) and splats them once at the end, except those of the pass th
 ``max_spp``, whose pixels all stop there: they are splatted right after that pass with
 ``1 / max_spp``.
 The ``box`` filter needs no weights (a sample lands in its own pixel only) and sums channels
-per pixel as the samples come. The error estimate always uses the pixel's own samples only (its luminance sums), whatever the
-filter.
+per pixel as the samples come. The error estimate always uses the pixel's own samples only
+(its luminance sums), whatever the filter.
 """
 
 from __future__ import annotations

@@ -53,8 +53,9 @@ def test_splat_groups_is_imageblock_put(rfilter, border, count):
     b = block.border_size()
     size = (width + 2 * b, height + 2 * b)
     target = dr.zeros(mi.Float, size[0] * size[1] * CHANNELS)
+    channels = [mi.Float(values[:, c]) for c in range(CHANNELS)]
     splat_groups(target, size, CHANNELS, filt, (offset[0] - b, offset[1] - b),
-                 mi.Point2f(pos[:, 0], pos[:, 1]), [mi.Float(values[:, c]) for c in range(CHANNELS)],
+                 mi.Point2f(pos[:, 0], pos[:, 1]), channels,
                  mi.Point2i(corners[:, 0], corners[:, 1]), count, mi.Float(weight))
     got = np.asarray(target).reshape(want.shape)
     assert np.abs(want).max() > 0
