@@ -247,6 +247,8 @@ class Splat:
     def end_pass(self) -> None:
         """Splat the passes that ended at ``max_spp`` (call once a pass's every other
         output is recorded: the splat launches the pass's kernel)."""
+        if not self.final:
+            return
         weight = dr.opaque(mi.Float, 1.0 / self.max_spp)
         for p in self.final:
             self._splat(self.filtered, p, weight)
