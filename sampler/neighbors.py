@@ -493,6 +493,150 @@ def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np
 
 
 @njit(cache=True)
+def _forward_offsets(g):
+    """The offsets in {-1, 0, 1}**g whose first nonzero entry is +1, one per row: with the
+    zero offset, each pair of distinct neighbouring cells is visited from exactly one end."""
+    total = 3**g
+    out = np.empty((total, g), np.int64)
+    n = 0
+    for t in range(total):
+        rest = t
+        for a in range(g - 1, -1, -1):
+            out[n, a] = rest % 3 - 1
+            rest //= 3
+        first = 0
+        for a in range(g):
+            if out[n, a] != 0:
+                first = out[n, a]
+                break
+        n += first > 0
+    return out[:n]
+
+
+@njit(cache=True)
+def _half_grid_pairs(xt, start, ncell, extent, tiling, d2_max, d_max, d_min, alpha, scale):
+    """Every unordered pair within d_max of one set sorted by cell, once, with its quantized
+    default weight: ``(half_ptr, half_nbr, half_q)``, row p listing the pairs found from p.
+
+    Cells of side >= d_max (reach 1), row-major over the G gridded axes (at least 3 cells
+    each, so the offsets -1, 0, 1 are distinct cells, also when wrapping). A sample meets the
+    later samples of its own cell, the next cell on the last axis, and, for every offset of
+    the other axes that is lexicographically positive (:func:`_forward_offsets`), the run of
+    cells -1..1 on the last axis: each pair of neighbouring cells from one end only, so each
+    distance and weight is computed once. Serial; the buffers grow as needed."""
+    n = xt.shape[1]
+    g = ncell.shape[0]
+    last = ncell[g - 1]
+    cells = start.shape[0] - 1
+    stride = np.empty(g, np.int64)
+    acc_stride = 1
+    for a in range(g - 1, -1, -1):
+        stride[a] = acc_stride
+        acc_stride *= ncell[a]
+    prefixes = _forward_offsets(g - 1)
+    run_lo = np.empty(2 * prefixes.shape[0] + 1, np.int64)
+    run_hi = np.empty(2 * prefixes.shape[0] + 1, np.int64)
+    coord = np.empty(g, np.int64)
+    longest = 0  # a run spans at most 3 consecutive cells
+    for c in range(cells):
+        longest = max(longest, start[min(c + 3, cells)] - start[c])
+    cand = np.empty(longest, np.int64)
+    cand_d2 = np.empty(longest)
+    no_dist = np.empty(0, np.float64)
+    half_ptr = np.zeros(n + 1, np.int64)
+    cap = 16 * n + 64
+    half_nbr = np.empty(cap, np.int32)
+    half_q = np.empty(cap, np.int32)
+    pos = 0
+    for c in range(cells):
+        p0, p1 = start[c], start[c + 1]
+        if p0 == p1:
+            continue
+        rest = c
+        for a in range(g - 1, -1, -1):
+            coord[a] = rest % ncell[a]
+            rest //= ncell[a]
+        row0 = c - coord[g - 1]  # cell 0 of c's row on the last axis
+        runs = 0
+        k = coord[g - 1] + 1
+        if k < last or tiling:
+            k = k if k < last else 0
+            run_lo[runs], run_hi[runs] = start[row0 + k], start[row0 + k + 1]
+            runs += 1
+        for r in range(prefixes.shape[0]):
+            row = 0
+            inside = True
+            for a in range(g - 1):
+                k = coord[a] + prefixes[r, a]
+                if k < 0 or k >= ncell[a]:
+                    inside = tiling
+                    k = k + ncell[a] if k < 0 else k - ncell[a]
+                row += k * stride[a]
+            if not inside:
+                continue
+            k0, k1 = coord[g - 1] - 1, coord[g - 1] + 1
+            if k0 < 0:
+                if tiling:  # wraps below: cell last - 1, then from 0 on
+                    run_lo[runs], run_hi[runs] = start[row + last - 1], start[row + last]
+                    runs += 1
+                k0 = 0
+            if k1 >= last:
+                if tiling:  # wraps above: cell 0
+                    run_lo[runs], run_hi[runs] = start[row], start[row + 1]
+                    runs += 1
+                k1 = last - 1
+            run_lo[runs], run_hi[runs] = start[row + k0], start[row + k1 + 1]
+            runs += 1
+        width = 0
+        for r in range(runs):
+            width += run_hi[r] - run_lo[r]
+        need = (p1 - p0) * (width + p1 - p0)
+        if pos + need > cap:
+            cap = max(2 * cap, pos + need)
+            grown_nbr = np.empty(cap, np.int32)
+            grown_q = np.empty(cap, np.int32)
+            grown_nbr[:pos] = half_nbr[:pos]
+            grown_q[:pos] = half_q[:pos]
+            half_nbr, half_q = grown_nbr, grown_q
+        for p in range(p0, p1):
+            pos = _row_test(p, p + 1, p1, xt, extent, tiling, d2_max, half_nbr, half_q, no_dist,
+                            True, d_max, d_min, alpha, scale, pos, cap, cand, cand_d2)
+            for r in range(runs):
+                pos = _row_test(p, run_lo[r], run_hi[r], xt, extent, tiling, d2_max, half_nbr,
+                                half_q, no_dist, True, d_max, d_min, alpha, scale, pos, cap, cand,
+                                cand_d2)
+            half_ptr[p + 1] = pos
+    return half_ptr, half_nbr[:pos], half_q[:pos]
+
+
+@njit(cache=True)
+def _mirror(half_ptr, half_nbr, half_q):
+    """Full CSR ``(indptr, nbr, q)`` from each pair listed once (row p: its pairs (p, q) with
+    the symmetric weight): the pair goes into both rows."""
+    n = half_ptr.shape[0] - 1
+    indptr = np.zeros(n + 1, np.int64)
+    for p in range(n):
+        indptr[p + 1] += half_ptr[p + 1] - half_ptr[p]
+        for t in range(half_ptr[p], half_ptr[p + 1]):
+            indptr[half_nbr[t] + 1] += 1
+    for p in range(n):
+        indptr[p + 1] += indptr[p]
+    nbr = np.empty(indptr[n], np.int32)
+    q = np.empty(indptr[n], np.int32)
+    fill = indptr[:-1].copy()
+    for p in range(n):
+        for t in range(half_ptr[p], half_ptr[p + 1]):
+            j = half_nbr[t]
+            nbr[fill[p]] = j
+            q[fill[p]] = half_q[t]
+            fill[p] += 1
+            nbr[fill[j]] = p
+            q[fill[j]] = half_q[t]
+            fill[j] += 1
+    return indptr, nbr, q
+
+
+@njit(cache=True)
 def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     """The graph of one (s, D) set, serially, with quantized default weights (``scale``):
     ``(perm, indptr, nbr, quantized)`` as from :func:`neighbor_graph` (the grid where
@@ -501,6 +645,13 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     scales = np.full(1, scale)
     reach = grid_reach(x.shape[1])
     axes, ncell = grid_layout(extent, d_max, s, reach)
+    if axes.shape[0] > 0 and reach == 1:  # each pair once
+        width = extent[axes] / ncell
+        start, perm, _ = _grid_sort(x, s, lo[axes], width, ncell, axes)
+        indptr, nbr, quantized = _mirror(*_half_grid_pairs(
+            np.ascontiguousarray(x[perm].T), start, ncell, extent, tiling, d2_max, d_max, d_min,
+            alpha, scale))
+        return perm, indptr, nbr, quantized
     if axes.shape[0] > 0:
         width = extent[axes] / ncell
         start, perm, cell_of = _grid_sort(x, s, lo[axes], width, ncell, axes)

@@ -165,6 +165,54 @@ def _bits(set_size):
 
 
 @njit(cache=True)
+def _sift_down(heap, where, key, i, size):
+    """Move heap[i] down the max-heap heap[:size] of keys ``key[heap]`` to its place;
+    ``where[p]`` is p's position in the heap."""
+    p = heap[i]
+    kp = key[p]
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        if c + 1 < size and key[heap[c + 1]] > key[heap[c]]:
+            c += 1
+        if key[heap[c]] <= kp:
+            break
+        heap[i] = heap[c]
+        where[heap[i]] = i
+        i = c
+    heap[i] = p
+    where[p] = i
+
+
+@njit(cache=True)
+def sequential(indptr, nbr, q, key, count, bits, order):
+    """The paper's Figure 2 on one set's graph: ``count`` times, remove the live row of
+    largest key and subtract its contributions ``q[e] << bits`` from its live neighbours'
+    keys (symmetric weights: row r's edge e to nbr[e] is also what r contributes to it).
+    ``key`` (the rows' initial keys) is consumed; ``order[:count]`` gets the removed rows in
+    order. A binary max-heap on the unique keys: the same removals as :func:`rounds`."""
+    s = key.shape[0]
+    heap = np.arange(s)
+    where = np.arange(s)  # -1 once removed
+    for i in range(s // 2 - 1, -1, -1):
+        _sift_down(heap, where, key, i, s)
+    size = s
+    for c in range(count):
+        p = heap[0]
+        order[c] = p
+        where[p] = -1
+        size -= 1
+        heap[0] = heap[size]
+        _sift_down(heap, where, key, 0, size)
+        for e in range(indptr[p], indptr[p + 1]):
+            i = nbr[e]
+            if where[i] >= 0:  # keys only fall: the row moves down
+                key[i] -= np.int64(q[e]) << bits
+                _sift_down(heap, where, key, where[i], size)
+
+
+@njit(cache=True)
 def set_schedule(x, targets, d_maxs, d2_maxs, d_min, alpha, scale, tiling, lo, extent, out):
     """All stages of one (M, D) set serially, in cache (default weights, quantized with
     ``scale``): stage t keeps ``targets[t]`` of the previous stage's survivors with
@@ -172,6 +220,7 @@ def set_schedule(x, targets, d_maxs, d2_maxs, d_min, alpha, scale, tiling, lo, e
     ``out`` (targets[0],) as :func:`sampler.elimination.eliminate` orders it: the last
     survivors ascending, then each later stage's eliminated samples in reverse order of
     elimination, the last stage first (stage t's occupy ``out[targets[t]:targets[t-1]]``).
+    Each stage runs :func:`sequential` (one set in cache: a heap costs less than rounds).
     Untiled, each stage's grid spans its samples' box. Returns False, ``out`` undefined,
     where a stage's keys would not fit int64 (:func:`keys_fit`)."""
     members = np.arange(x.shape[0])
@@ -195,12 +244,21 @@ def set_schedule(x, targets, d_maxs, d2_maxs, d_min, alpha, scale, tiling, lo, e
             return False
         count = s - targets[t]
         key = np.empty(s, np.int64)
-        key[perm] = rounds(indptr, nbr, q, q, perm, s, count, bits, 0)
-        order = np.argsort(-key)  # unique keys: the sequential order first, then the rest
+        for r in range(s):
+            acc = 0
+            for e in range(indptr[r], indptr[r + 1]):
+                acc += q[e]
+            key[r] = (acc << bits) | (s - 1 - perm[r])
+        order = np.empty(count, np.int64)
+        sequential(indptr, nbr, q, key, count, bits, order)
+        kept = np.ones(s, np.bool_)
+        for c in range(count):
+            order[c] = perm[order[c]]
+            kept[order[c]] = False
         if t > 0:
             for c in range(count):
                 out[targets[t] + c] = members[order[count - 1 - c]]
-        members = members[np.sort(order[count:])]
+        members = members[np.flatnonzero(kept)]
     out[:members.shape[0]] = members
     return True
 
