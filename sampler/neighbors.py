@@ -513,21 +513,99 @@ def _forward_offsets(g):
     return out[:n]
 
 
+@njit(cache=True, inline="always")
+def _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_hi):
+    """The runs of samples that the samples of cell c meet besides their own cell (see
+    :func:`_half_grid_pairs`) into run_lo/run_hi; returns their number."""
+    g = ncell.shape[0]
+    last = ncell[g - 1]
+    rest = c
+    for a in range(g - 1, -1, -1):
+        coord[a] = rest % ncell[a]
+        rest //= ncell[a]
+    runs = 0
+    k = coord[g - 1] + 1
+    if k < last or tiling:  # the next cell on the last axis
+        row0 = c - coord[g - 1]
+        k = k if k < last else 0
+        run_lo[runs], run_hi[runs] = start[row0 + k], start[row0 + k + 1]
+        runs += 1
+    for r in range(prefixes.shape[0]):
+        row = 0
+        inside = True
+        for a in range(g - 1):
+            k = coord[a] + prefixes[r, a]
+            if k < 0 or k >= ncell[a]:
+                inside = tiling
+                k = k + ncell[a] if k < 0 else k - ncell[a]
+            row += k * stride[a]
+        if not inside:
+            continue
+        k0, k1 = coord[g - 1] - 1, coord[g - 1] + 1
+        if k0 < 0:
+            if tiling:  # wraps below: cell last - 1, then from 0 on
+                run_lo[runs], run_hi[runs] = start[row + last - 1], start[row + last]
+                runs += 1
+            k0 = 0
+        if k1 >= last:
+            if tiling:  # wraps above: cell 0
+                run_lo[runs], run_hi[runs] = start[row], start[row + 1]
+                runs += 1
+            k1 = last - 1
+        run_lo[runs], run_hi[runs] = start[row + k0], start[row + k1 + 1]
+        runs += 1
+    return runs
+
+
 @njit(cache=True)
-def _half_grid_pairs(xt, start, ncell, extent, tiling, d2_max, d_max, d_min, alpha, scale):
+def _cell_pairs(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, alpha, scale,
+                half_ptr, half_nbr, half_q, d2, pos):
+    """The pairs of :func:`_half_grid_pairs` found from the samples p0..p1-1 of one cell,
+    stored from ``pos`` on (room for every test); returns the new ``pos``. Its own function:
+    with the buffers fixed here, numba keeps the inner loop tight."""
+    period0, period1, period2 = period[0], period[1], period[2]
+    for p in range(p0, p1):
+        # Each test stores its candidate and keeps it iff it hits (branch-free: a third hit,
+        # at random); p's coordinates in locals, since the stores could alias them.
+        x0, x1, x2 = x3[0, p], x3[1, p], x3[2, p]
+        first = pos
+        for r in range(-1, runs):
+            q0, q1 = (p + 1, p1) if r < 0 else (run_lo[r], run_hi[r])
+            for j in range(q0, q1):
+                t0 = abs(x0 - x3[0, j])
+                t0 = min(t0, period0 - t0)
+                t1 = abs(x1 - x3[1, j])
+                t1 = min(t1, period1 - t1)
+                t2 = abs(x2 - x3[2, j])
+                t2 = min(t2, period2 - t2)
+                dd = t0 * t0 + t1 * t1 + t2 * t2
+                half_nbr[pos] = j
+                d2[pos - first] = dd
+                pos += dd <= d2_max
+        for h in range(pos - first):
+            half_q[first + h] = np.int32(np.rint(default_weight_scalar(
+                math.sqrt(d2[h]), d_max, d_min, alpha) * scale))
+        half_ptr[p + 1] = pos
+    return pos
+
+
+@njit(cache=True)
+def _half_grid_pairs(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling):
     """Every unordered pair within d_max of one set sorted by cell, once, with its quantized
     default weight: ``(half_ptr, half_nbr, half_q)``, row p listing the pairs found from p.
 
-    Cells of side >= d_max (reach 1), row-major over the G gridded axes (at least 3 cells
-    each, so the offsets -1, 0, 1 are distinct cells, also when wrapping). A sample meets the
-    later samples of its own cell, the next cell on the last axis, and, for every offset of
-    the other axes that is lexicographically positive (:func:`_forward_offsets`), the run of
-    cells -1..1 on the last axis: each pair of neighbouring cells from one end only, so each
-    distance and weight is computed once. Serial; the buffers grow as needed."""
-    n = xt.shape[1]
+    ``x3`` (3, s): the coordinates transposed, axes beyond D zero; ``period`` (3,): the
+    tiling period per axis, inf where not tiling and beyond D, so that ``min(t, L - t)`` is
+    ``t`` there and the squared distance ``t_0**2 + t_1**2 + t_2**2`` has exactly the floats
+    of :func:`_distance2` (adding 0 changes nothing). Cells of side >= d_max (reach 1),
+    row-major over the G gridded axes (at least 3 cells each, so the offsets -1, 0, 1 are
+    distinct cells, also when wrapping). A sample meets the later samples of its own cell,
+    the next cell on the last axis, and, for every offset of the other axes that is
+    lexicographically positive (:func:`_forward_offsets`), the run of cells -1..1 on the last
+    axis: each pair of neighbouring cells from one end only, so each distance and weight is
+    computed once. Serial; the buffers grow as needed."""
+    n = x3.shape[1]
     g = ncell.shape[0]
-    last = ncell[g - 1]
-    cells = start.shape[0] - 1
     stride = np.empty(g, np.int64)
     acc_stride = 1
     for a in range(g - 1, -1, -1):
@@ -537,75 +615,31 @@ def _half_grid_pairs(xt, start, ncell, extent, tiling, d2_max, d_max, d_min, alp
     run_lo = np.empty(2 * prefixes.shape[0] + 1, np.int64)
     run_hi = np.empty(2 * prefixes.shape[0] + 1, np.int64)
     coord = np.empty(g, np.int64)
-    longest = 0  # a run spans at most 3 consecutive cells
-    for c in range(cells):
-        longest = max(longest, start[min(c + 3, cells)] - start[c])
-    cand = np.empty(longest, np.int64)
-    cand_d2 = np.empty(longest)
-    no_dist = np.empty(0, np.float64)
     half_ptr = np.zeros(n + 1, np.int64)
     cap = 16 * n + 64
     half_nbr = np.empty(cap, np.int32)
     half_q = np.empty(cap, np.int32)
+    d2 = np.empty(64)  # one row's tests
     pos = 0
-    for c in range(cells):
+    for c in range(start.shape[0] - 1):
         p0, p1 = start[c], start[c + 1]
         if p0 == p1:
             continue
-        rest = c
-        for a in range(g - 1, -1, -1):
-            coord[a] = rest % ncell[a]
-            rest //= ncell[a]
-        row0 = c - coord[g - 1]  # cell 0 of c's row on the last axis
-        runs = 0
-        k = coord[g - 1] + 1
-        if k < last or tiling:
-            k = k if k < last else 0
-            run_lo[runs], run_hi[runs] = start[row0 + k], start[row0 + k + 1]
-            runs += 1
-        for r in range(prefixes.shape[0]):
-            row = 0
-            inside = True
-            for a in range(g - 1):
-                k = coord[a] + prefixes[r, a]
-                if k < 0 or k >= ncell[a]:
-                    inside = tiling
-                    k = k + ncell[a] if k < 0 else k - ncell[a]
-                row += k * stride[a]
-            if not inside:
-                continue
-            k0, k1 = coord[g - 1] - 1, coord[g - 1] + 1
-            if k0 < 0:
-                if tiling:  # wraps below: cell last - 1, then from 0 on
-                    run_lo[runs], run_hi[runs] = start[row + last - 1], start[row + last]
-                    runs += 1
-                k0 = 0
-            if k1 >= last:
-                if tiling:  # wraps above: cell 0
-                    run_lo[runs], run_hi[runs] = start[row], start[row + 1]
-                    runs += 1
-                k1 = last - 1
-            run_lo[runs], run_hi[runs] = start[row + k0], start[row + k1 + 1]
-            runs += 1
-        width = 0
+        runs = _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_hi)
+        width = p1 - p0
         for r in range(runs):
             width += run_hi[r] - run_lo[r]
-        need = (p1 - p0) * (width + p1 - p0)
-        if pos + need > cap:
-            cap = max(2 * cap, pos + need)
+        if width > d2.shape[0]:
+            d2 = np.empty(2 * width)
+        if pos + (p1 - p0) * width > cap:
+            cap = max(2 * cap, pos + (p1 - p0) * width)
             grown_nbr = np.empty(cap, np.int32)
             grown_q = np.empty(cap, np.int32)
             grown_nbr[:pos] = half_nbr[:pos]
             grown_q[:pos] = half_q[:pos]
             half_nbr, half_q = grown_nbr, grown_q
-        for p in range(p0, p1):
-            pos = _row_test(p, p + 1, p1, xt, extent, tiling, d2_max, half_nbr, half_q, no_dist,
-                            True, d_max, d_min, alpha, scale, pos, cap, cand, cand_d2)
-            for r in range(runs):
-                pos = _row_test(p, run_lo[r], run_hi[r], xt, extent, tiling, d2_max, half_nbr,
-                                half_q, no_dist, True, d_max, d_min, alpha, scale, pos, cap, cand,
-                                cand_d2)
-            half_ptr[p + 1] = pos
+        pos = _cell_pairs(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, alpha,
+                          scale, half_ptr, half_nbr, half_q, d2, pos)
     return half_ptr, half_nbr[:pos], half_q[:pos]
 
 
@@ -615,24 +649,26 @@ def _mirror(half_ptr, half_nbr, half_q):
     the symmetric weight): the pair goes into both rows."""
     n = half_ptr.shape[0] - 1
     indptr = np.zeros(n + 1, np.int64)
+    for t in range(half_ptr[n]):
+        indptr[half_nbr[t] + 1] += 1
     for p in range(n):
-        indptr[p + 1] += half_ptr[p + 1] - half_ptr[p]
-        for t in range(half_ptr[p], half_ptr[p + 1]):
-            indptr[half_nbr[t] + 1] += 1
-    for p in range(n):
-        indptr[p + 1] += indptr[p]
+        indptr[p + 1] += indptr[p] + half_ptr[p + 1] - half_ptr[p]
     nbr = np.empty(indptr[n], np.int32)
     q = np.empty(indptr[n], np.int32)
     fill = indptr[:-1].copy()
     for p in range(n):
+        at = fill[p]  # in a local: the stores below could alias fill[p]
         for t in range(half_ptr[p], half_ptr[p + 1]):
             j = half_nbr[t]
-            nbr[fill[p]] = j
-            q[fill[p]] = half_q[t]
-            fill[p] += 1
-            nbr[fill[j]] = p
-            q[fill[j]] = half_q[t]
-            fill[j] += 1
+            w = half_q[t]
+            nbr[at] = j
+            q[at] = w
+            at += 1
+            back = fill[j]
+            nbr[back] = p
+            q[back] = w
+            fill[j] = back + 1
+        fill[p] = at
     return indptr, nbr, q
 
 
@@ -648,9 +684,13 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     if axes.shape[0] > 0 and reach == 1:  # each pair once
         width = extent[axes] / ncell
         start, perm, _ = _grid_sort(x, s, lo[axes], width, ncell, axes)
+        x3 = np.zeros((3, s))
+        x3[:x.shape[1]] = x[perm].T
+        period = np.full(3, np.inf)
+        if tiling:
+            period[:x.shape[1]] = extent
         indptr, nbr, quantized = _mirror(*_half_grid_pairs(
-            np.ascontiguousarray(x[perm].T), start, ncell, extent, tiling, d2_max, d_max, d_min,
-            alpha, scale))
+            x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling))
         return perm, indptr, nbr, quantized
     if axes.shape[0] > 0:
         width = extent[axes] / ncell

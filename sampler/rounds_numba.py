@@ -165,24 +165,21 @@ def _bits(set_size):
 
 
 @njit(cache=True)
-def _sift_down(heap, where, key, i, size):
-    """Move heap[i] down the max-heap heap[:size] of keys ``key[heap]`` to its place;
-    ``where[p]`` is p's position in the heap."""
-    p = heap[i]
-    kp = key[p]
-    while True:
-        c = 2 * i + 1
-        if c >= size:
-            break
-        if c + 1 < size and key[heap[c + 1]] > key[heap[c]]:
-            c += 1
-        if key[heap[c]] <= kp:
-            break
-        heap[i] = heap[c]
-        where[heap[i]] = i
-        i = c
-    heap[i] = p
-    where[p] = i
+def _block_max(key, b, shift):
+    """The largest key of block b (rows ``b << shift`` on)."""
+    best = np.int64(-1)
+    for r in range(b << shift, min((b + 1) << shift, key.shape[0])):
+        best = max(best, key[r])
+    return best
+
+
+@njit(cache=True)
+def _argmax(values, lo, hi, best):
+    """The first position in lo..hi-1 holding ``best``."""
+    for r in range(lo, hi):
+        if values[r] == best:
+            return r
+    return hi
 
 
 @njit(cache=True)
@@ -190,26 +187,44 @@ def sequential(indptr, nbr, q, key, count, bits, order):
     """The paper's Figure 2 on one set's graph: ``count`` times, remove the live row of
     largest key and subtract its contributions ``q[e] << bits`` from its live neighbours'
     keys (symmetric weights: row r's edge e to nbr[e] is also what r contributes to it).
-    ``key`` (the rows' initial keys) is consumed; ``order[:count]`` gets the removed rows in
-    order. A binary max-heap on the unique keys: the same removals as :func:`rounds`."""
+    ``key`` (the rows' initial keys, unique and >= 0) is consumed: -1 once removed;
+    ``order[:count]`` gets the removed rows in order: the removals of :func:`rounds`.
+
+    The largest key is found in two levels: blocks of about sqrt(s) rows keep a bound of
+    their largest key, exact unless the block is marked stale (a key in it fell). A removal
+    takes the block of largest bound; a stale one is rescanned first (its bound falls to its
+    largest key) and the choice made again, so only blocks that reach the top are rescanned.
+    The scans are short loops without unpredictable branches (a heap's sifts mispredict
+    about every other branch)."""
     s = key.shape[0]
-    heap = np.arange(s)
-    where = np.arange(s)  # -1 once removed
-    for i in range(s // 2 - 1, -1, -1):
-        _sift_down(heap, where, key, i, s)
-    size = s
+    shift = 0
+    while (1 << (2 * shift)) < s:
+        shift += 1
+    blocks = ((s - 1) >> shift) + 1
+    top = np.empty(blocks, np.int64)
+    for b in range(blocks):
+        top[b] = _block_max(key, b, shift)
+    stale = np.zeros(blocks, np.bool_)
     for c in range(count):
-        p = heap[0]
+        while True:
+            best = np.int64(-1)
+            for b in range(blocks):
+                best = max(best, top[b])
+            b = _argmax(top, 0, blocks, best)
+            if not stale[b]:
+                break
+            top[b] = _block_max(key, b, shift)
+            stale[b] = False
+        p = _argmax(key, b << shift, min((b + 1) << shift, s), best)
         order[c] = p
-        where[p] = -1
-        size -= 1
-        heap[0] = heap[size]
-        _sift_down(heap, where, key, 0, size)
+        key[p] = -1
+        top[b] = _block_max(key, b, shift)
+        stale[b] = False
         for e in range(indptr[p], indptr[p + 1]):
             i = nbr[e]
-            if where[i] >= 0:  # keys only fall: the row moves down
+            if key[i] >= 0:
                 key[i] -= np.int64(q[e]) << bits
-                _sift_down(heap, where, key, where[i], size)
+                stale[i >> shift] = True
 
 
 @njit(cache=True)
