@@ -27,7 +27,7 @@ def elimination_arguments(points, n, *, progressive=False, tiling=True, bounds=N
     lo, hi = checks.box(bounds, dim_points)
     tiling = checks.boolean("tiling", tiling)
     progressive = checks.boolean("progressive", progressive)
-    outside = bool(np.any(x < lo) or np.any(x > hi))
+    outside = _outside(x, lo, hi)
     if tiling and outside:
         raise ValueError("points lie outside bounds; tiling needs every point inside the box")
     if outside and d_max is None:
@@ -50,3 +50,11 @@ def elimination_arguments(points, n, *, progressive=False, tiling=True, bounds=N
     return SimpleNamespace(x=x, batched=batched, n=n, lo=lo, hi=hi, tiling=tiling,
                            progressive=progressive, alpha=alpha, d_max=d_max, d_min=d_min,
                            dim=dim, weight=weight)
+
+
+def _outside(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether a point lies outside the box: when the smallest and largest coordinates lie
+    within every axis's bounds (as in the unit cube), two reductions settle it."""
+    if x.min() >= lo.max() and x.max() <= hi.min():
+        return False
+    return bool(np.any(x < lo) or np.any(x > hi))

@@ -50,6 +50,7 @@ from .weights import (
 # (parallel launches and Python per stage cost more than such a set).
 _PER_SET_MIN_SETS = 4
 _ONE_CALL_MAX = 16384
+_DEFAULT_SCALE = float(quantization_scale(1.0))  # the default weight's bound is 1
 
 
 def eliminate(
@@ -161,7 +162,7 @@ def _compiled_schedule(args):
     extent = args.hi - args.lo
     schedule = (np.array(targets, np.int64), np.array(d_maxs),
                 np.array([squared_threshold(d) for d in d_maxs]), args.d_min, args.alpha,
-                float(quantization_scale(1.0)), args.tiling, args.lo, extent)
+                _DEFAULT_SCALE, args.tiling, args.lo, extent)
     if x.shape[0] == 1:
         out = np.empty((1, args.n), np.int64)
         return out if set_schedule(x[0], *schedule, out[0]) else None

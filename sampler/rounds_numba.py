@@ -1,9 +1,10 @@
 """The elimination rounds in numba (see :mod:`sampler.elimination` for why they are exact).
 
 :func:`rounds` removes, round after round, every live sample whose key beats the keys of all
-its live neighbours; :func:`set_schedule` runs every stage of one set (graph, rounds and
-order) in one compiled call, in cache, and :func:`eliminate_sets` many such sets, one set per
-thread.
+its live neighbours; :func:`sequential` removes one sample at a time, as the paper does, on
+the same keys (for small sets it costs less); :func:`set_schedule` runs every stage of one
+set (graph, removals and order) in one compiled call, in cache, and :func:`eliminate_sets`
+many such sets, one set per thread.
 """
 
 from __future__ import annotations
@@ -15,6 +16,10 @@ from .neighbors import set_graph
 
 # Rounds with fewer active samples run serially (a parallel launch costs more than they do).
 _PARALLEL_MIN = 32768
+# One compiled set's stages of at most this many samples run sequentially
+# (:func:`sequential`); larger ones run rounds, whose cost does not grow with sqrt(s) per
+# removal.
+_SEQUENTIAL_MAX = 16384
 
 
 def key_bits(set_size: int) -> int:
@@ -166,7 +171,7 @@ def _bits(set_size):
 
 @njit(cache=True)
 def _block_max(key, b, shift):
-    """The largest key of block b (rows ``b << shift`` on)."""
+    """The largest key of block b (rows ``b << shift`` on; removed rows hold -1)."""
     best = np.int64(-1)
     for r in range(b << shift, min((b + 1) << shift, key.shape[0])):
         best = max(best, key[r])
@@ -174,10 +179,10 @@ def _block_max(key, b, shift):
 
 
 @njit(cache=True)
-def _argmax(values, lo, hi, best):
-    """The first position in lo..hi-1 holding ``best``."""
+def _first(values, lo, hi, value):
+    """The first position in lo..hi-1 holding ``value``."""
     for r in range(lo, hi):
-        if values[r] == best:
+        if values[r] == value:
             return r
     return hi
 
@@ -190,41 +195,35 @@ def sequential(indptr, nbr, q, key, count, bits, order):
     ``key`` (the rows' initial keys, unique and >= 0) is consumed: -1 once removed;
     ``order[:count]`` gets the removed rows in order: the removals of :func:`rounds`.
 
-    The largest key is found in two levels: blocks of about sqrt(s) rows keep a bound of
-    their largest key, exact unless the block is marked stale (a key in it fell). A removal
-    takes the block of largest bound; a stale one is rescanned first (its bound falls to its
-    largest key) and the choice made again, so only blocks that reach the top are rescanned.
-    The scans are short loops without unpredictable branches (a heap's sifts mispredict
-    about every other branch)."""
+    The largest key is found in two levels: blocks of about sqrt(s) rows keep their largest
+    key, so a removal scans the blocks' maxima and one block, and a fallen key rescans its
+    block only when it was the block's largest. Measured on sets of 320 and 5120, this
+    takes about half the time of a binary heap (whose sifts mispredict about every other
+    branch), of a heap that sinks only the rows reaching the top, and of a tournament tree."""
     s = key.shape[0]
     shift = 0
-    while (1 << (2 * shift)) < s:
+    while (4 << (2 * shift)) <= s:  # 2**shift <= sqrt(s)
         shift += 1
     blocks = ((s - 1) >> shift) + 1
     top = np.empty(blocks, np.int64)
     for b in range(blocks):
         top[b] = _block_max(key, b, shift)
-    stale = np.zeros(blocks, np.bool_)
     for c in range(count):
-        while True:
-            best = np.int64(-1)
-            for b in range(blocks):
-                best = max(best, top[b])
-            b = _argmax(top, 0, blocks, best)
-            if not stale[b]:
-                break
-            top[b] = _block_max(key, b, shift)
-            stale[b] = False
-        p = _argmax(key, b << shift, min((b + 1) << shift, s), best)
+        best = np.int64(-1)
+        for b in range(blocks):
+            best = max(best, top[b])
+        b = _first(top, 0, blocks, best)
+        p = _first(key, b << shift, min((b + 1) << shift, s), best)
         order[c] = p
         key[p] = -1
         top[b] = _block_max(key, b, shift)
-        stale[b] = False
         for e in range(indptr[p], indptr[p + 1]):
             i = nbr[e]
-            if key[i] >= 0:
-                key[i] -= np.int64(q[e]) << bits
-                stale[i >> shift] = True
+            k = key[i]
+            if k >= 0:
+                key[i] = k - (np.int64(q[e]) << bits)
+                if top[i >> shift] == k:
+                    top[i >> shift] = _block_max(key, i >> shift, shift)
 
 
 @njit(cache=True)
@@ -235,7 +234,8 @@ def set_schedule(x, targets, d_maxs, d2_maxs, d_min, alpha, scale, tiling, lo, e
     ``out`` (targets[0],) as :func:`sampler.elimination.eliminate` orders it: the last
     survivors ascending, then each later stage's eliminated samples in reverse order of
     elimination, the last stage first (stage t's occupy ``out[targets[t]:targets[t-1]]``).
-    Each stage runs :func:`sequential` (one set in cache: a heap costs less than rounds).
+    Stages of at most ``_SEQUENTIAL_MAX`` samples run :func:`sequential`, larger ones
+    :func:`rounds` (serially), with the same result.
     Untiled, each stage's grid spans its samples' box. Returns False, ``out`` undefined,
     where a stage's keys would not fit int64 (:func:`keys_fit`)."""
     members = np.arange(x.shape[0])
@@ -258,18 +258,22 @@ def set_schedule(x, targets, d_maxs, d2_maxs, d_min, alpha, scale, tiling, lo, e
         if max_degree >= 2 ** (62 - 30 - bits):
             return False
         count = s - targets[t]
-        key = np.empty(s, np.int64)
-        for r in range(s):
-            acc = 0
-            for e in range(indptr[r], indptr[r + 1]):
-                acc += q[e]
-            key[r] = (acc << bits) | (s - 1 - perm[r])
-        order = np.empty(count, np.int64)
-        sequential(indptr, nbr, q, key, count, bits, order)
+        if s <= _SEQUENTIAL_MAX:
+            key = np.empty(s, np.int64)
+            for r in range(s):
+                acc = 0
+                for e in range(indptr[r], indptr[r + 1]):
+                    acc += q[e]
+                key[r] = (acc << bits) | (s - 1 - perm[r])
+            order = np.empty(count, np.int64)
+            sequential(indptr, nbr, q, key, count, bits, order)
+            order = perm[order]
+        else:
+            key = np.empty(s, np.int64)
+            key[perm] = rounds(indptr, nbr, q, q, perm, s, count, bits, 0)
+            order = np.argsort(-key)[:count]  # unique keys: the sequential order
         kept = np.ones(s, np.bool_)
-        for c in range(count):
-            order[c] = perm[order[c]]
-            kept[order[c]] = False
+        kept[order] = False
         if t > 0:
             for c in range(count):
                 out[targets[t] + c] = members[order[count - 1 - c]]
