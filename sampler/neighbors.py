@@ -676,7 +676,9 @@ def _mirror(half_ptr, half_nbr, half_q):
 def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     """The graph of one (s, D) set, serially, with quantized default weights (``scale``):
     ``(perm, indptr, nbr, quantized)`` as from :func:`neighbor_graph` (the grid where
-    :func:`grid_layout` finds axes, else the sweep)."""
+    :func:`grid_layout` finds axes, else the sweep). In 1D-3D the grid tests each pair once
+    (:func:`_half_grid_pairs`, then :func:`_mirror`); above, the pruned rows of
+    :func:`_grid_graph`."""
     s = x.shape[0]
     scales = np.full(1, scale)
     reach = grid_reach(x.shape[1])
