@@ -321,14 +321,14 @@ def test_interrupted_driver_resumes_without_duplicates(embedded, tmp_path):
     proc = subprocess.Popen(command, env=_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        _wait_for_rows(out, 3, proc)
+        _wait_for_rows(out, 1, proc)  # interrupt early: 9 jobs left is time enough on a busy machine
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
         sweep.stop_processes([proc])
     assert proc.returncode == 130, err
     first = _stored(out)
-    assert 3 <= len(first) < 10, "the sweep ended before the interrupt"
+    assert 1 <= len(first) < 10, "the sweep ended before the interrupt"
     done = subprocess.run(command, env=_env(), capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert f"{len(first)} already in" in done.stdout
