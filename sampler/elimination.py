@@ -33,8 +33,10 @@ import functools
 import numpy as np
 
 from . import arguments, checks, reference
-from .neighbors import neighbor_graph, parallel_chunks, squared_threshold
-from .rounds_numba import eliminate_sets, key_bits, keys_fit, rounds, set_schedule
+from .neighbors import (compact_graph, max_degree, neighbor_graph, parallel_chunks,
+                        squared_threshold)
+from .rounds_numba import (compact_rounds, eliminate_sets, initial_keys, key_bits, keys_fit,
+                           removal_order, rounds, set_schedule)
 from .weights import (
     WeightFunction,
     d_min_default,
@@ -196,6 +198,12 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
     if not tiling:  # the grid only needs a box holding the samples
         lo, extent = x.min(axis=0), np.ptp(x, axis=0)
     bits = key_bits(s)
+    if weight is None and backend == "numba":
+        compact = compact_graph(x, s, lo, extent, tiling, d_max, d_min, alpha,
+                                quantization_scale(1.0))
+        if compact is not None:
+            return _compact_stage(compact, coords, ids, target, d_max, d_min, alpha, tiling, lo,
+                                  extent)
     if weight is None:
         perm, indptr, nbr, q, _ = neighbor_graph(
             x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
@@ -214,7 +222,7 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
         np.maximum.at(max_abs, set_of_pair, np.abs(w))
         q = quantize(w, quantization_scale(max_abs)[set_of_pair])
         del set_of_pair, w, dist
-    if not keys_fit(int(np.diff(indptr).max(initial=0)), s):
+    if not keys_fit(max_degree(indptr), s):
         return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo,
                                          extent, weight)
     key = np.empty(k_sets * s, np.int64)
@@ -227,6 +235,24 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
 
         key[perm] = drjit_rounds(indptr, nbr, q, perm, s, s - target, bits, backend=backend)
     return _sequential_order(key, k_sets, s, s - target)
+
+
+def _compact_stage(compact, coords, ids, target, d_max, d_min, alpha, tiling, lo, extent):
+    """:func:`fast_stage` on the default weight's compact grid graph (no stored weights:
+    a quarter of the memory per edge), in numba."""
+    k_sets, s, _ = coords.shape
+    perm, indptr, nbr, wsum, xt = compact
+    del compact
+    if not keys_fit(max_degree(indptr), s):
+        return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo,
+                                         extent, None)
+    bits = key_bits(s)
+    key = initial_keys(wsum, perm, s, bits)
+    del perm, wsum
+    compact_rounds(key, indptr, nbr, np.empty(0, np.int32), s, xt, extent, tiling, d_max, d_min,
+                   alpha, float(quantization_scale(1.0)), s, s - target, bits, parallel_chunks())
+    del indptr, nbr, xt
+    return removal_order(key, s, s - target, bits)
 
 
 def _reverse_edges(indptr, nbr):

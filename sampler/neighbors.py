@@ -120,13 +120,50 @@ def _grid_sort(x, set_size, lo, width, ncell, axes):
 
 
 @njit(cache=True, inline="always")
+def _offset(q, p, set_size):
+    """Row q as seen from row p of the same set (rows of a set are contiguous): ``q - p``,
+    cyclically in the set, in [-set_size // 2, set_size // 2]; :func:`neighbor_row` inverts it."""
+    v = q - p
+    half = set_size >> 1
+    if v > half:
+        v -= set_size
+    elif v < -half:
+        v += set_size
+    return v
+
+
+@njit(cache=True, inline="always")
+def neighbor_row(p, offset, set_size):
+    """The row at ``offset`` (:func:`_offset`) from row p: the set's rows are
+    (p // set_size) * set_size ... + set_size - 1, so at most one wrap."""
+    q = p + offset
+    first = p - p % set_size
+    if q < first:
+        q += set_size
+    elif q >= first + set_size:
+        q -= set_size
+    return q
+
+
+@njit(cache=True, inline="always")
+def quantized_pair_weight(xt, a, b, extent, tiling, d_max, d_min, alpha, scale):
+    """``rint(w_ab * scale)`` of the default weight between rows a and b of the transposed
+    coordinates xt (D, n): the value :func:`_row_test` adds to a compact graph's sums (the same
+    floats: |x_a - x_b| = |x_b - x_a|, and 0 + t*t = t*t), so it need not be stored."""
+    return np.int64(np.rint(default_weight_scalar(
+        math.sqrt(_distance2(xt.T, a, b, extent, tiling)), d_max, d_min, alpha) * scale))
+
+
+@njit(cache=True, inline="always")
 def _row_test(p, q0, q1, xt, extent, tiling, d2_max, nbr, quantized, dist, default, d_max,
-              d_min, alpha, scale, pos, limit, cand, cand_d2):
+              d_min, alpha, scale, pos, limit, cand, cand_d2, wsum, set_size):
     """Test p against the samples q0..q1-1 (contiguous; xt (D, n) the coordinates
     transposed), storing the hits from ``pos`` on if they all fit below ``limit``; returns
     ``pos`` plus the number of hits. Squared distances are summed axis by axis (the loop over
     q vectorizes; the same floats as :func:`_distance2`), then the hits compacted branch-free
-    (a third of the tests hit, at random: a branch would mispredict) and stored."""
+    (a third of the tests hit, at random: a branch would mispredict) and stored. With a
+    non-empty ``wsum`` (default weight only) the hits are stored as :func:`_offset` within
+    their set and their quantized weights added to ``wsum[p]`` instead of stored."""
     m = q1 - q0
     for k in range(m):
         cand_d2[k] = 0.0
@@ -145,7 +182,14 @@ def _row_test(p, q0, q1, xt, extent, tiling, d2_max, nbr, quantized, dist, defau
         cand_d2[hits] = d2
         hits += (d2 <= d2_max) & (q0 + k != p)
     if pos + hits <= limit:  # _store, with its branch on ``default`` out of the loop
-        if default:
+        if default and wsum.shape[0] > 0:
+            total = 0
+            for h in range(hits):
+                nbr[pos + h] = _offset(cand[h], p, set_size)
+                total += np.int64(np.rint(default_weight_scalar(
+                    math.sqrt(cand_d2[h]), d_max, d_min, alpha) * scale))
+            wsum[p] += total
+        elif default:
             for h in range(hits):
                 nbr[pos + h] = cand[h]
                 quantized[pos + h] = np.int32(np.rint(default_weight_scalar(
@@ -160,7 +204,7 @@ def _row_test(p, q0, q1, xt, extent, tiling, d2_max, nbr, quantized, dist, defau
 @njit(cache=True)
 def _grid_rows(p0, p1, xt, cell_of, start, axes, ncell, lo, width, reach, longest, extent,
                tiling, d2_max, default, d_max, d_min, alpha, scale, set_size, counts, nbr,
-               quantized, dist, pos, limit):
+               quantized, dist, pos, limit, wsum):
     """Rows p0..p1-1 of the graph: every q within d_max of p, in cell order.
 
     Cells have side ``width`` >= d_max / ``reach`` on the G gridded ``axes`` (lo, width, ncell
@@ -172,7 +216,8 @@ def _grid_rows(p0, p1, xt, cell_of, start, axes, ncell, lo, width, reach, longes
     surviving cells are a contiguous run of samples (two when it wraps). Rows of set k (p in
     k * set_size ...) quantize with scale[k]. ``longest``: the most samples in 2 reach + 1
     consecutive cells. counts[p] gets p's degree; hits are stored from ``pos`` on while they
-    fit below ``limit``. Returns ``pos`` plus the number of hits (stored or not)."""
+    fit below ``limit``. Returns ``pos`` plus the number of hits (stored or not). A non-empty
+    ``wsum`` gets each row's weight sum (:func:`_row_test`)."""
     ng = ncell.shape[0]
     span = 2 * reach + 1
     per_set = 1
@@ -210,6 +255,8 @@ def _grid_rows(p0, p1, xt, cell_of, start, axes, ncell, lo, width, reach, longes
                 gap2[g, reach - o] = down * down
         first = pos
         sc = scale[p // set_size]
+        if wsum.shape[0] > 0:
+            wsum[p] = 0
         acc[0] = 0.0
         base[0] = c - c % per_set  # the set's first cell
         level = 0
@@ -231,23 +278,26 @@ def _grid_rows(p0, p1, xt, cell_of, start, axes, ncell, lo, width, reach, longes
                     k1 = min(k1, n_last - 1)
                     pos = _row_test(p, start[base[level] + k0], start[base[level] + k1 + 1], xt,
                                     extent, tiling, d2_max, nbr, quantized, dist, default, d_max,
-                                    d_min, alpha, sc, pos, limit, cand, cand_d2)
+                                    d_min, alpha, sc, pos, limit, cand, cand_d2, wsum,
+                                    set_size)
                 else:
                     if k0 < 0:  # wraps below: [k0 + n, n) and [0, k1]
                         pos = _row_test(p, start[base[level] + k0 + n_last],
                                         start[base[level] + n_last], xt, extent, tiling, d2_max,
                                         nbr, quantized, dist, default, d_max, d_min, alpha, sc,
-                                        pos, limit, cand, cand_d2)
+                                        pos, limit, cand, cand_d2, wsum, set_size)
                         k0 = 0
                     if k1 >= n_last:  # wraps above: [k0, n) and [0, k1 - n]
                         pos = _row_test(p, start[base[level]],
                                         start[base[level] + k1 - n_last + 1], xt, extent, tiling,
                                         d2_max, nbr, quantized, dist, default, d_max, d_min,
-                                        alpha, sc, pos, limit, cand, cand_d2)
+                                        alpha, sc, pos, limit, cand, cand_d2, wsum,
+                                        set_size)
                         k1 = n_last - 1
                     pos = _row_test(p, start[base[level] + k0], start[base[level] + k1 + 1], xt,
                                     extent, tiling, d2_max, nbr, quantized, dist, default, d_max,
-                                    d_min, alpha, sc, pos, limit, cand, cand_d2)
+                                    d_min, alpha, sc, pos, limit, cand, cand_d2, wsum,
+                                    set_size)
                 level -= 1
                 continue
             offset[level] += 1
@@ -408,6 +458,15 @@ def _symmetrize(set_size, half_ptr, half_nbr, half_dist, default, d_max, d_min, 
     return indptr, nbr, quantized, dist
 
 
+@njit(cache=True)
+def max_degree(indptr):
+    """The largest row length of a CSR graph (0 for none)."""
+    most = 0
+    for r in range(indptr.shape[0] - 1):
+        most = max(most, indptr[r + 1] - indptr[r])
+    return most
+
+
 def parallel_chunks() -> int:
     """Work items per parallel loop: enough to balance the threads, few enough to be cheap."""
     return 64 * numba.get_num_threads()
@@ -492,6 +551,72 @@ def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np
     return perm, indptr, nbr, quantized, dist
 
 
+def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.ndarray,
+                  tiling: bool, d_max: float, d_min: float, alpha: float, scale: float):
+    """The grid's graph for the default weight without per-edge weights, or None where the
+    grid finds no axes (:func:`neighbor_graph` then sweeps).
+
+    Returns ``(perm, indptr, nbr, wsum, xt)``: rows, ``perm`` and ``indptr`` as from
+    :func:`neighbor_graph`; ``nbr`` holds :func:`_offset` s (int16 where every offset fits,
+    else int32), ``wsum[r]`` the sum over row r of ``rint(w_ij * scale)`` and ``xt`` (D, n) the
+    coordinates of the rows, from which :func:`quantized_pair_weight` recomputes any edge's
+    weight. Per edge that is 2 bytes instead of the 8 of an int32 row number and weight.
+    """
+    x = np.ascontiguousarray(points, dtype=np.float64)
+    reach = grid_reach(x.shape[1])
+    axes, ncell = _layout(extent, d_max, set_size, reach)
+    if not axes.size:
+        return None
+    width = extent[axes] / ncell
+    start, perm, cell_of = _grid_sort(x, set_size, lo[axes], width, ncell, axes)
+    xt = _gather_transposed(x, perm)
+    wide = _offset_bound(start, int(np.prod(ncell)), reach, ncell, set_size) > 32767
+    wsum = np.empty(x.shape[0], np.int64)
+    indptr, nbr, _, _ = _grid_csr(
+        xt, cell_of, start, axes, ncell, lo[axes], width, reach, extent, tiling,
+        squared_threshold(d_max), True, d_max, d_min, alpha, np.full(x.shape[0] // set_size, scale),
+        set_size, parallel_chunks(), np.empty(0, np.int32 if wide else np.int16), wsum)
+    return perm, indptr, nbr, wsum, xt
+
+
+@njit(cache=True)
+def _gather_transposed(x, perm):
+    """``x[perm].T`` as a C-contiguous (D, n) array, without the (n, D) temporary."""
+    xt = np.empty((x.shape[1], perm.shape[0]))
+    for r in range(perm.shape[0]):
+        for ax in range(x.shape[1]):
+            xt[ax, r] = x[perm[r], ax]
+    return xt
+
+
+@njit(cache=True)
+def _offset_bound(start, per_set, reach, ncell, set_size):
+    """A bound on |:func:`_offset`| of the grid's edges: p's neighbours lie in cells whose
+    row-major ids, cyclically in the set, differ from p's by at most
+    ``B = (reach + 2) * stride_0`` (axis 0 moves ``reach`` rows of cells; a wrap on a later
+    axis g moves less than ``stride_{g-1}``, and these sum to less than ``2 stride_0``): the
+    most samples in 2 B + 1 cyclically consecutive cells of a set, at most ``set_size``."""
+    window = (reach + 2) * (per_set // ncell[0])
+    if 2 * window + 1 >= per_set:
+        return set_size
+    most = 0
+    for k in range(start.shape[0] // per_set):
+        first = k * per_set
+        for c in range(per_set):
+            a = c - window
+            b = c + window + 1  # cells a..b-1, cyclically
+            if a < 0:
+                inside = start[first + b] - start[first] + start[first + per_set] \
+                    - start[first + a + per_set]
+            elif b > per_set:
+                inside = start[first + per_set] - start[first + a] + start[first + b - per_set] \
+                    - start[first]
+            else:
+                inside = start[first + b] - start[first + a]
+            most = max(most, inside)
+    return most
+
+
 @njit(cache=True)
 def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     """The graph of one (s, D) set, serially, with quantized default weights (``scale``):
@@ -531,7 +656,7 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
 @njit(cache=True, parallel=True)
 def _grid_chunks(region, used, xt, cell_of, start, axes, ncell, lo, width, reach, longest,
                  extent, tiling, d2_max, default, d_max, d_min, alpha, scale, set_size, counts, nbr,
-                 quantized, dist):
+                 quantized, dist, wsum):
     """:func:`_grid_rows` in parallel chunks of rows, chunk k storing into
     region[k]..region[k+1]; used[k] = its number of pairs (more than fits: rerun)."""
     n = xt.shape[1]
@@ -540,22 +665,34 @@ def _grid_chunks(region, used, xt, cell_of, start, axes, ncell, lo, width, reach
         used[k] = _grid_rows(k * n // chunks, (k + 1) * n // chunks, xt, cell_of, start, axes,
                              ncell, lo, width, reach, longest, extent, tiling, d2_max, default,
                              d_max, d_min, alpha, scale, set_size, counts, nbr, quantized, dist,
-                             region[k], region[k + 1]) - region[k]
+                             region[k], region[k + 1], wsum) - region[k]
 
 
 @njit(cache=True)
 def _grid_graph(xt, cell_of, start, axes, ncell, lo, width, reach, extent, tiling, d2_max,
                 default, d_max, d_min, alpha, scale, set_size, chunks):
+    """CSR of the grid's rows (:func:`_grid_csr`) with int32 row numbers and, for the
+    default weight, the quantized weight of every edge."""
+    return _grid_csr(xt, cell_of, start, axes, ncell, lo, width, reach, extent, tiling, d2_max,
+                     default, d_max, d_min, alpha, scale, set_size, chunks, np.empty(0, np.int32),
+                     np.empty(0, np.int64))
+
+
+@njit(cache=True)
+def _grid_csr(xt, cell_of, start, axes, ncell, lo, width, reach, extent, tiling, d2_max,
+              default, d_max, d_min, alpha, scale, set_size, chunks, nbr_like, wsum):
     """CSR of the grid's rows, in one pass: chunk regions sized from the degrees of a sample
     of rows (``chunks`` > 0: in parallel, else one serial chunk), a second pass only where a
-    chunk overflows, then the chunks moved together in place."""
+    chunk overflows, then the chunks moved together in place. ``nbr`` has the dtype of
+    ``nbr_like``; a non-empty ``wsum`` makes the graph compact (:func:`_row_test`)."""
     n = xt.shape[1]
     chunks = max(1, min(n, chunks))
     span = 2 * reach + 1
     longest = 0
     for c in range(start.shape[0] - 1):
         longest = max(longest, start[min(c + span, start.shape[0] - 1)] - start[c])
-    counts = np.zeros(n, np.int64)
+    indptr = np.zeros(n + 1, np.int64)
+    counts = indptr[1:]  # the degrees, prefix-summed in place at the end
     empty_i = np.empty(0, np.int32)
     empty_f = np.empty(0, np.float64)
     probe = np.unique(np.linspace(0, n - 1, min(n, max(32, n // 64))).astype(np.int64))
@@ -563,7 +700,7 @@ def _grid_graph(xt, cell_of, start, axes, ncell, lo, width, reach, extent, tilin
     for p in probe:
         total += _grid_rows(p, p + 1, xt, cell_of, start, axes, ncell, lo, width, reach, longest,
                             extent, tiling, d2_max, default, d_max, d_min, alpha, scale, set_size,
-                            counts, empty_i, empty_i, empty_f, 0, 0)
+                            counts, nbr_like[:0], empty_i, empty_f, 0, 0, wsum[:0])
     # Degrees vary little (Poisson counts of the same mean): 5% slack, so the arrays, which
     # keep their slack, stay close to the graph's size; a denser chunk only costs a rerun.
     per_chunk = int(1.05 * total / probe.shape[0] * n / chunks) + 256
@@ -571,17 +708,17 @@ def _grid_graph(xt, cell_of, start, axes, ncell, lo, width, reach, extent, tilin
     used = np.zeros(chunks, np.int64)
     for _ in range(2):  # the second only where a chunk was denser than the probe saw
         size = region[chunks]
-        nbr = np.empty(size, np.int32)
-        quantized = np.empty(size if default else 0, np.int32)
+        nbr = np.empty(size, nbr_like.dtype)
+        quantized = np.empty(size if default and wsum.shape[0] == 0 else 0, np.int32)
         dist = np.empty(0 if default else size, np.float64)
         if chunks > 1:
             _grid_chunks(region, used, xt, cell_of, start, axes, ncell, lo, width, reach, longest,
                          extent, tiling, d2_max, default, d_max, d_min, alpha, scale, set_size,
-                         counts, nbr, quantized, dist)
+                         counts, nbr, quantized, dist, wsum)
         else:
             used[0] = _grid_rows(0, n, xt, cell_of, start, axes, ncell, lo, width, reach,
                                  longest, extent, tiling, d2_max, default, d_max, d_min, alpha,
-                                 scale, set_size, counts, nbr, quantized, dist, 0, size)
+                                 scale, set_size, counts, nbr, quantized, dist, 0, size, wsum)
         if not np.any(used > np.diff(region)):
             break
         region[1:] = np.cumsum(used)
@@ -589,11 +726,12 @@ def _grid_graph(xt, cell_of, start, axes, ncell, lo, width, reach, extent, tilin
     for k in range(chunks):  # regions start at or after their compacted place: move left
         for t in range(used[k]):
             nbr[at + t] = nbr[region[k] + t]
-            if default:
+            if quantized.shape[0] > 0:
                 quantized[at + t] = quantized[region[k] + t]
-            else:
+            elif not default:
                 dist[at + t] = dist[region[k] + t]
         at += used[k]
-    indptr = np.zeros(n + 1, np.int64)
-    indptr[1:] = np.cumsum(counts)
-    return indptr, nbr[:at], quantized[:at if default else 0], dist[:0 if default else at]
+    for p in range(n):
+        indptr[p + 1] += indptr[p]
+    return (indptr, nbr[:at], quantized[:min(at, quantized.shape[0])],
+            dist[:0 if default else at])

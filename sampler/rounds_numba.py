@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import set_graph
+from .neighbors import neighbor_row, quantized_pair_weight, set_graph
 
 # Rounds with fewer active samples run serially (a parallel launch costs more than they do).
 _PARALLEL_MIN = 32768
@@ -29,11 +29,12 @@ def keys_fit(max_degree: int, set_size: int) -> bool:
 
 
 @njit(cache=True)
-def _local_maxima_range(a0, a1, active, indptr, nbr, key, blocker, top):
+def _local_maxima_range(a0, a1, active, indptr, nbr, relative, key, blocker, top):
     """top[a] for a in a0..a1-1: does active sample a beat all its live neighbours?
 
-    Removed samples have key -1 and so never beat a live one. ``blocker[p]`` remembers the
-    neighbour that last beat p: it usually still does, which makes the test O(1).
+    Removed samples have negative keys and so never beat a live one. ``blocker[p]``
+    remembers the neighbour that last beat p: it usually still does, which makes the test
+    O(1). ``relative``: 0, or the set size when ``nbr`` holds offsets (:func:`neighbor_row`).
     """
     for a in range(a0, a1):
         p = active[a]
@@ -44,7 +45,7 @@ def _local_maxima_range(a0, a1, active, indptr, nbr, key, blocker, top):
             continue
         best = True
         for e in range(indptr[p], indptr[p + 1]):
-            j = nbr[e]
+            j = nbr[e] if relative == 0 else neighbor_row(p, nbr[e], relative)
             if key[j] > kp:
                 blocker[p] = j
                 best = False
@@ -53,49 +54,79 @@ def _local_maxima_range(a0, a1, active, indptr, nbr, key, blocker, top):
 
 
 @njit(cache=True, parallel=True)
-def _local_maxima_parallel(active, indptr, nbr, key, blocker, top, chunks):
+def _local_maxima_parallel(active, indptr, nbr, relative, key, blocker, top, chunks):
     n = active.shape[0]
     for k in prange(chunks):
-        _local_maxima_range(k * n // chunks, (k + 1) * n // chunks, active, indptr, nbr, key,
-                            blocker, top)
+        _local_maxima_range(k * n // chunks, (k + 1) * n // chunks, active, indptr, nbr,
+                            relative, key, blocker, top)
+
+
+@njit(cache=True)
+def initial_keys(wsum, rank, set_size, bits):
+    """Keys ``w << bits | (s - 1 - m)`` in place over the row sums ``wsum`` (row r is sample
+    m = rank[r] % s)."""
+    for r in range(wsum.shape[0]):
+        wsum[r] = (wsum[r] << bits) | (set_size - 1 - rank[r] % set_size)
+    return wsum
 
 
 @njit(cache=True)
 def rounds(indptr, nbr, q, q_transposed, rank, set_size, count, bits, chunks):
     """Rounds of local-maximum removal until each set has ``count`` keys above its live max.
 
-    Row r of the graph is sample ``rank[r]`` (flat index k * s + m: its set k and index m);
+    Row r of the graph is sample ``rank[r]`` (flat index k * s + m: its set k and index m;
+    the rows of set k are k * s ... k * s + s - 1);
     ``q[e]`` for the edge r -> nbr[e] is what nbr[e] contributes to r, ``q_transposed[e]`` what
     r contributes to nbr[e]. Keys are ``w << bits | (s - 1 - m)`` (:func:`key_bits`). Rounds
     with many active samples run in ``chunks`` parallel chunks (0: always serial). Returns,
     per row, the key at removal, -1 if not removed.
     """
     n = indptr.shape[0] - 1
-    k_sets = n // set_size
-    key = np.empty(n, np.int64)  # live keys; -1 once removed
+    key = np.zeros(n, np.int64)
     for p in range(n):
-        acc = 0
         for e in range(indptr[p], indptr[p + 1]):
-            acc += q[e]
-        key[p] = (acc << bits) | (set_size - 1 - rank[p] % set_size)
-    removal = np.full(n, -1, np.int64)
-    blocker = np.full(n, -1, np.int64)
+            key[p] += q[e]
+    return compact_rounds(initial_keys(key, rank, set_size, bits), indptr, nbr, q_transposed, 0,
+                          np.empty((0, 0)), np.empty(0), False, 1.0, 0.0, 1.0, 1.0, set_size,
+                          count, bits, chunks)
+
+
+@njit(cache=True)
+def compact_rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max, d_min,
+                   alpha, scale, set_size, count, bits, chunks):
+    """:func:`rounds` on initial keys ``key`` (:func:`initial_keys`), overwritten with the
+    removal keys (-1: not removed). The graph is either ``nbr`` row numbers with the
+    contributions ``q_transposed`` (``relative`` 0), or compact
+    (:func:`sampler.neighbors.compact_graph`: ``relative`` the set size, ``nbr`` offsets,
+    ``q_transposed`` empty): then each removed sample's contributions are recomputed from
+    the coordinates ``xt`` with :func:`~sampler.neighbors.quantized_pair_weight`, the same
+    integers the graph summed.
+    """
+    n = indptr.shape[0] - 1
+    k_sets = n // set_size
+    # Live keys are >= 0; a removed sample's key k is kept as ~k < 0, which never beats a
+    # live key, so no separate array of removal keys.
+    blocker = np.full(n, -1, np.int32)
     counted = np.zeros(k_sets, np.int64)  # removed with a key above the set's live maximum
+    removed = np.zeros(k_sets, np.int64)
     done = np.zeros(k_sets, np.bool_)
-    active = np.arange(n)  # active[:n_active]: live samples of the sets not done
+    active = np.empty(n, np.int32)  # active[:n_active]: live samples of the sets not done
+    for p in range(n):
+        active[p] = p
     n_active = n
-    pending = np.empty(n, np.int64)  # pending[:n_pending]: removed, key not above live max
+    pending = np.empty(n, np.int32)  # pending[:n_pending]: removed, key not above live max
     n_pending = 0
-    fresh = np.empty(n, np.int64)
+    fresh = np.empty(n, np.int32)
     top = np.empty(n, np.bool_)
     live_max = np.empty(k_sets, np.int64)
     while n_active > 0:
         # Split the active samples into local maxima (fresh) and the rest (still active).
         # Parallel loops cost a launch (much more on a busy machine): only for big rounds.
         if chunks > 0 and n_active >= _PARALLEL_MIN:
-            _local_maxima_parallel(active[:n_active], indptr, nbr, key, blocker, top, chunks)
+            _local_maxima_parallel(active[:n_active], indptr, nbr, relative, key, blocker, top,
+                                   chunks)
         else:
-            _local_maxima_range(0, n_active, active, indptr, nbr, key, blocker, top)
+            _local_maxima_range(0, n_active, active, indptr, nbr, relative, key, blocker, top)
         n_fresh = 0
         kept = 0
         for a in range(n_active):
@@ -110,49 +141,88 @@ def rounds(indptr, nbr, q, q_transposed, rank, set_size, count, bits, chunks):
         # Each set's largest live key is a local maximum, so it is among the fresh ones.
         live_max[:] = -1
         for c in range(n_fresh):
-            k = rank[fresh[c]] // set_size
+            k = fresh[c] // set_size
             live_max[k] = max(live_max[k], key[fresh[c]])
-        kept = 0
         finished = False
-        for c in range(n_pending):
-            p = pending[c]
-            k = rank[p] // set_size
-            if removal[p] > live_max[k]:
-                counted[k] += 1
-                if counted[k] >= count and not done[k]:
-                    done[k] = True
-                    finished = True
-            else:
-                pending[kept] = p
-                kept += 1
-        n_pending = kept
+        if np.any(removed >= count):  # before, no set can have ``count`` keys counted
+            kept = 0
+            for c in range(n_pending):
+                p = pending[c]
+                k = p // set_size
+                if ~key[p] > live_max[k]:
+                    counted[k] += 1
+                    if counted[k] >= count and not done[k]:
+                        done[k] = True
+                        finished = True
+                else:
+                    pending[kept] = p
+                    kept += 1
+            n_pending = kept
         for c in range(n_fresh):
             p = fresh[c]
-            if done[rank[p] // set_size]:
+            k = p // set_size
+            if done[k]:
                 continue
-            removal[p] = key[p]
-            key[p] = -1
+            # Push the removed samples' contributions: local maxima are pairwise
+            # non-adjacent, and integer sums do not depend on the order.
+            for e in range(indptr[p], indptr[p + 1]):
+                if relative == 0:
+                    i = nbr[e]
+                    if key[i] >= 0:
+                        key[i] -= np.int64(q_transposed[e]) << bits
+                else:
+                    i = neighbor_row(p, nbr[e], relative)
+                    if key[i] >= 0:
+                        key[i] -= quantized_pair_weight(xt, i, p, extent, tiling, d_max, d_min,
+                                                        alpha, scale) << bits
+            key[p] = ~key[p]
+            removed[k] += 1
             pending[n_pending] = p
             n_pending += 1
-        # Push the removed samples' contributions: local maxima are pairwise non-adjacent,
-        # and integer sums do not depend on the order.
-        for c in range(n_fresh):
-            p = fresh[c]
-            if key[p] >= 0:  # its set is done: not removed
-                continue
-            for e in range(indptr[p], indptr[p + 1]):
-                i = nbr[e]
-                if key[i] >= 0:
-                    key[i] -= np.int64(q_transposed[e]) << bits
         if finished:  # the samples of sets just done leave the active list
             kept = 0
             for a in range(n_active):
                 p = active[a]
-                if not done[rank[p] // set_size]:
+                if not done[p // set_size]:
                     active[kept] = p
                     kept += 1
             n_active = kept
-    return removal
+    for p in range(n):
+        key[p] = ~key[p] if key[p] < 0 else -1
+    return key
+
+
+@njit(cache=True)
+def removal_order(key, set_size, count, bits):
+    """Per set (rows k * s ... k * s + s - 1), the ``count`` largest removal keys (>= 0) in
+    decreasing order as local positions, read from the keys' index part
+    (m = s - 1 - (key & (2**bits - 1))), and the other positions ascending: (K, count) and
+    (K, s - count)."""
+    k_sets = key.shape[0] // set_size
+    mask = (np.int64(1) << bits) - 1
+    eliminated = np.empty((k_sets, count), np.int64)
+    survivors = np.empty((k_sets, set_size - count), np.int64)
+    keep = np.empty(set_size, np.bool_)
+    for k in range(k_sets):
+        rows = key[k * set_size:(k + 1) * set_size]
+        removed = np.empty(set_size, np.int64)
+        n_removed = 0
+        for r in range(set_size):
+            if rows[r] >= 0:
+                removed[n_removed] = rows[r]
+                n_removed += 1
+        removed = np.sort(removed[:n_removed])
+        keep[:] = True
+        for c in range(count):
+            m = set_size - 1 - (removed[n_removed - 1 - c] & mask)
+            eliminated[k, c] = m
+            keep[m] = False
+        j = 0
+        for m in range(set_size):
+            if keep[m]:
+                survivors[k, j] = m
+                j += 1
+    return eliminated, survivors
 
 
 @njit(cache=True)
