@@ -179,9 +179,13 @@ def _stages(args, stage):
     offsets = (np.arange(k_sets) * m)[:, None]
     later_stages = []
     for target, d_max in zip(*stage_schedule(args.n, args.d_max, args.dim, args.progressive)):
-        coords = np.take_along_axis(x, members[:, :, None], axis=1)
-        eliminated, survivors = stage(coords, members + offsets, target, d_max, args.d_min,
-                                      args.alpha, args.tiling, lo, extent, args.weight)
+        # The first stage sees every sample: no copies of large inputs.
+        first = members.shape[1] == m
+        coords = x if first else np.take_along_axis(x, members[:, :, None], axis=1)
+        ids = members if first and k_sets == 1 else members + offsets
+        eliminated, survivors = stage(coords, ids, target, d_max, args.d_min, args.alpha,
+                                      args.tiling, lo, extent, args.weight)
+        del coords, ids
         if members.shape[1] != m:
             later_stages.append(np.take_along_axis(members, eliminated[:, ::-1], axis=1))
         members = np.take_along_axis(members, survivors, axis=1)
@@ -199,11 +203,9 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
         lo, extent = x.min(axis=0), np.ptp(x, axis=0)
     bits = key_bits(s)
     if weight is None and backend == "numba":
-        compact = compact_graph(x, s, lo, extent, tiling, d_max, d_min, alpha,
-                                quantization_scale(1.0))
-        if compact is not None:
-            return _compact_stage(compact, coords, ids, target, d_max, d_min, alpha, tiling, lo,
-                                  extent)
+        out = _compact_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent)
+        if out is not None:
+            return out
     if weight is None:
         perm, indptr, nbr, q, _ = neighbor_graph(
             x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
@@ -237,10 +239,15 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
     return _sequential_order(key, k_sets, s, s - target)
 
 
-def _compact_stage(compact, coords, ids, target, d_max, d_min, alpha, tiling, lo, extent):
+def _compact_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent):
     """:func:`fast_stage` on the default weight's compact grid graph (no stored weights:
-    a quarter of the memory per edge), in numba."""
-    k_sets, s, _ = coords.shape
+    a quarter of the memory per edge), in numba; None where the grid does not apply. Each
+    array goes as soon as it is no longer needed: this is the path of the largest sets."""
+    k_sets, s, dim = coords.shape
+    compact = compact_graph(coords.reshape(k_sets * s, dim), s, lo, extent, tiling, d_max, d_min,
+                            alpha, quantization_scale(1.0))
+    if compact is None:
+        return None
     perm, indptr, nbr, wsum, xt = compact
     del compact
     if not keys_fit(max_degree(indptr), s):

@@ -37,6 +37,7 @@ from .weights import default_weight_scalar
 _CELL_SLACK = 1.0 + 1e-9
 _CELLS_PER_SAMPLE = 2  # more cells than this only costs empty-cell visits
 _SAMPLES_PER_FINE_CELL = 2  # reach > 1: rows of few samples cost more than their tests
+_SHORT_OFFSET_MAX = 32767  # compact graphs store offsets up to this bound as int16
 
 
 @njit(cache=True, inline="always")
@@ -557,7 +558,7 @@ def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.
     grid finds no axes (:func:`neighbor_graph` then sweeps).
 
     Returns ``(perm, indptr, nbr, wsum, xt)``: rows, ``perm`` and ``indptr`` as from
-    :func:`neighbor_graph`; ``nbr`` holds :func:`_offset` s (int16 where every offset fits,
+    :func:`neighbor_graph` (int32 where they fit); ``nbr`` holds :func:`_offset` s (int16 where every offset fits,
     else int32), ``wsum[r]`` the sum over row r of ``rint(w_ij * scale)`` and ``xt`` (D, n) the
     coordinates of the rows, from which :func:`quantized_pair_weight` recomputes any edge's
     weight. Per edge that is 2 bytes instead of the 8 of an int32 row number and weight.
@@ -569,13 +570,19 @@ def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.
         return None
     width = extent[axes] / ncell
     start, perm, cell_of = _grid_sort(x, set_size, lo[axes], width, ncell, axes)
+    small = x.shape[0] < 2**31  # then row numbers fit int32: half the memory
+    if small:
+        perm, cell_of = perm.astype(np.int32), cell_of.astype(np.int32)
     xt = _gather_transposed(x, perm)
-    wide = _offset_bound(start, int(np.prod(ncell)), reach, ncell, set_size) > 32767
+    wide = _offset_bound(start, int(np.prod(ncell)), reach, ncell, set_size) > _SHORT_OFFSET_MAX
     wsum = np.empty(x.shape[0], np.int64)
     indptr, nbr, _, _ = _grid_csr(
         xt, cell_of, start, axes, ncell, lo[axes], width, reach, extent, tiling,
         squared_threshold(d_max), True, d_max, d_min, alpha, np.full(x.shape[0] // set_size, scale),
         set_size, parallel_chunks(), np.empty(0, np.int32 if wide else np.int16), wsum)
+    del cell_of, start
+    if small and indptr[-1] < 2**31:
+        indptr = indptr.astype(np.int32)
     return perm, indptr, nbr, wsum, xt
 
 

@@ -62,6 +62,59 @@ def _local_maxima_parallel(active, indptr, nbr, relative, key, blocker, top, chu
 
 
 @njit(cache=True)
+def _push(fresh, c0, c1, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max, d_min,
+          alpha, scale, set_size, bits, key, done):
+    """Subtract the contributions of the local maxima fresh[c0:c1] (of sets not done) from
+    their live neighbours (:func:`compact_rounds` says where the contributions come from)."""
+    for c in range(c0, c1):
+        p = fresh[c]
+        if done[p // set_size]:
+            continue
+        for e in range(indptr[p], indptr[p + 1]):
+            if relative == 0:
+                i = nbr[e]
+                if key[i] >= 0:
+                    key[i] -= np.int64(q_transposed[e]) << bits
+            else:
+                i = neighbor_row(p, nbr[e], relative)
+                if key[i] >= 0:
+                    key[i] -= quantized_pair_weight(xt, i, p, extent, tiling, d_max, d_min,
+                                                    alpha, scale) << bits
+
+
+@njit(cache=True)
+def _push_parts(indptr, nbr, relative):
+    """Row blocks per set for :func:`_push_parallel`: an even number, each at least
+    2 R + 1 rows for offsets |o| <= R, so blocks of the same parity never share a neighbour
+    (in a tiled set the last block is next to the first). 0: push serially (row numbers, or
+    sets too small for two blocks)."""
+    if relative == 0:
+        return 0
+    reach = 0
+    for e in range(nbr.shape[0]):
+        reach = max(reach, abs(np.int64(nbr[e])))
+    return 2 * (relative // (2 * (2 * reach + 1)))
+
+
+@njit(cache=True, parallel=True)
+def _push_parallel(fresh, parts, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
+                   d_min, alpha, scale, set_size, bits, key, done):
+    """:func:`_push` in parallel: ``fresh`` ascending, split at the ``parts`` row blocks of
+    each set (:func:`_push_parts`); the even blocks, then the odd ones, each block by one
+    thread, so no two threads write the same key."""
+    blocks = (key.shape[0] // set_size) * parts
+    edges = np.empty(blocks + 1, np.int64)  # fresh[edges[b]:edges[b + 1]] lie in block b
+    for b in range(blocks + 1):
+        k, j = divmod(b, parts)
+        edges[b] = np.searchsorted(fresh, k * set_size + j * set_size // parts)
+    for parity in range(2):
+        for h in prange(blocks // 2):
+            b = 2 * h + parity
+            _push(fresh, edges[b], edges[b + 1], indptr, nbr, q_transposed, relative, xt, extent,
+                  tiling, d_max, d_min, alpha, scale, set_size, bits, key, done)
+
+
+@njit(cache=True)
 def initial_keys(wsum, rank, set_size, bits):
     """Keys ``w << bits | (s - 1 - m)`` in place over the row sums ``wsum`` (row r is sample
     m = rank[r] % s)."""
@@ -119,6 +172,7 @@ def compact_rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling,
     fresh = np.empty(n, np.int32)
     top = np.empty(n, np.bool_)
     live_max = np.empty(k_sets, np.int64)
+    parts = _push_parts(indptr, nbr, relative) if chunks > 0 else 0
     while n_active > 0:
         # Split the active samples into local maxima (fresh) and the rest (still active).
         # Parallel loops cost a launch (much more on a busy machine): only for big rounds.
@@ -158,27 +212,22 @@ def compact_rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling,
                     pending[kept] = p
                     kept += 1
             n_pending = kept
+        # Push the removed samples' contributions: local maxima are pairwise non-adjacent,
+        # and integer sums do not depend on the order.
+        if parts > 0 and n_fresh >= _PARALLEL_MIN // 8:
+            _push_parallel(fresh[:n_fresh], parts, indptr, nbr, q_transposed, relative, xt,
+                           extent, tiling, d_max, d_min, alpha, scale, set_size, bits, key, done)
+        else:
+            _push(fresh, 0, n_fresh, indptr, nbr, q_transposed, relative, xt, extent, tiling,
+                  d_max, d_min, alpha, scale, set_size, bits, key, done)
         for c in range(n_fresh):
             p = fresh[c]
             k = p // set_size
-            if done[k]:
-                continue
-            # Push the removed samples' contributions: local maxima are pairwise
-            # non-adjacent, and integer sums do not depend on the order.
-            for e in range(indptr[p], indptr[p + 1]):
-                if relative == 0:
-                    i = nbr[e]
-                    if key[i] >= 0:
-                        key[i] -= np.int64(q_transposed[e]) << bits
-                else:
-                    i = neighbor_row(p, nbr[e], relative)
-                    if key[i] >= 0:
-                        key[i] -= quantized_pair_weight(xt, i, p, extent, tiling, d_max, d_min,
-                                                        alpha, scale) << bits
-            key[p] = ~key[p]
-            removed[k] += 1
-            pending[n_pending] = p
-            n_pending += 1
+            if not done[k]:
+                key[p] = ~key[p]
+                removed[k] += 1
+                pending[n_pending] = p
+                n_pending += 1
         if finished:  # the samples of sets just done leave the active list
             kept = 0
             for a in range(n_active):
@@ -211,7 +260,8 @@ def removal_order(key, set_size, count, bits):
             if rows[r] >= 0:
                 removed[n_removed] = rows[r]
                 n_removed += 1
-        removed = np.sort(removed[:n_removed])
+        removed = removed[:n_removed]
+        removed.sort()
         keep[:] = True
         for c in range(count):
             m = set_size - 1 - (removed[n_removed - 1 - c] & mask)

@@ -1,0 +1,90 @@
+"""The compact grid graph of large sets (row offsets, weights recomputed from coordinates)
+holds exactly the graph and the weights of the stored one, and the elimination on it selects
+what the reference selects."""
+
+import numpy as np
+import pytest
+
+import sampler
+from sampler import neighbors, reference
+from sampler.weights import d_min_default, quantization_scale, r_max
+
+
+def _graphs(points, set_size, tiling, dim):
+    """Stored and compact graphs of ``points`` (K * s, D) with the default weight."""
+    n = set_size // 3
+    d_max = 2 * r_max(dim, n)
+    d_min = d_min_default(d_max, n, set_size, 0.65, 1.5)
+    lo, extent = np.zeros(dim), np.ones(dim)
+    if not tiling:
+        lo, extent = points.min(axis=0), np.ptp(points, axis=0)
+    scale = float(quantization_scale(1.0))
+    stored = neighbors.neighbor_graph(points, set_size, lo, extent, tiling, d_max, default=True,
+                                      d_min=d_min, alpha=8.0,
+                                      scale=np.full(len(points) // set_size, scale))
+    compact = neighbors.compact_graph(points, set_size, lo, extent, tiling, d_max, d_min, 8.0,
+                                      scale)
+    return stored, compact, (extent, tiling, d_max, d_min, 8.0, scale)
+
+
+def _decoded(indptr, nbr, set_size):
+    rows = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+    return rows, np.array([neighbors.neighbor_row(r, o, set_size) for r, o in zip(rows, nbr)])
+
+
+@pytest.mark.parametrize("tiling", [True, False])
+@pytest.mark.parametrize("dim, set_size, k_sets", [(2, 6000, 2), (3, 4000, 1), (4, 3000, 2)])
+def test_compact_graph_is_the_stored_graph(dim, set_size, k_sets, tiling):
+    """Same rows, same neighbours (offsets decoded, wrapping in the right set), the row sums
+    and every edge's recomputed weight equal to the stored quantized weights. Catches a wrong
+    wrap of an offset, a weight recomputed with other floats or another scale, a row sum that
+    a rerun of an overflowing chunk counts twice."""
+    points = np.random.default_rng(dim).random((k_sets * set_size, dim))
+    (perm, indptr, nbr, q, _), compact, weight_args = _graphs(points, set_size, tiling, dim)
+    c_perm, c_indptr, c_nbr, wsum, xt = compact
+    np.testing.assert_array_equal(c_perm, perm)
+    np.testing.assert_array_equal(c_indptr, indptr)
+    assert c_nbr.dtype == np.int16
+    rows, decoded = _decoded(c_indptr, c_nbr, set_size)
+    np.testing.assert_array_equal(decoded, nbr)
+    assert np.all(rows // set_size == decoded // set_size)
+    np.testing.assert_array_equal(wsum, np.bincount(rows, q, len(perm)).astype(np.int64))
+    again = [neighbors.quantized_pair_weight(xt, r, j, *weight_args) for r, j in zip(rows, nbr)]
+    np.testing.assert_array_equal(again, q)
+    np.testing.assert_array_equal(xt, points[perm].T)
+
+
+@pytest.mark.parametrize("tiling", [True, False])
+@pytest.mark.parametrize("dim, set_size", [(2, 20000), (3, 8000), (4, 5000), (5, 4000)])
+def test_offset_bound_holds(dim, set_size, tiling, monkeypatch):
+    """The bound that picks int16 offsets is at least every edge's |offset| (with int32
+    offsets forced, so nothing is cut). Catches a bound that forgets a wrap or a row of cells."""
+    monkeypatch.setattr(neighbors, "_SHORT_OFFSET_MAX", -1)
+    points = np.random.default_rng(dim + 10).random((set_size, dim))
+    _, compact, _ = _graphs(points, set_size, tiling, dim)
+    perm, indptr, nbr, _, _ = compact
+    assert nbr.dtype == np.int32
+    reach = neighbors.grid_reach(dim)
+    lo, extent = np.zeros(dim), np.ones(dim)
+    if not tiling:
+        lo, extent = points.min(axis=0), np.ptp(points, axis=0)
+    axes, ncell = neighbors._layout(extent, 2 * r_max(dim, set_size // 3), set_size, reach)
+    start, _, _ = neighbors._grid_sort(points, set_size, lo[axes], extent[axes] / ncell, ncell,
+                                       axes)
+    bound = neighbors._offset_bound(start, int(np.prod(ncell)), reach, ncell, set_size)
+    assert 0 < np.abs(nbr).max() <= bound
+
+
+@pytest.mark.parametrize("wide", [False, True])
+@pytest.mark.parametrize("tiling", [True, False])
+def test_large_sets_match_the_reference(tiling, wide, monkeypatch):
+    """Two sets big enough for the compact path and its parallel rounds, with int16 and with
+    int32 offsets: the reference's selection and order. Catches rounds that confuse the
+    sets of rows, push a removed sample's weight with the wrong sign or pair, or read the
+    eliminated index wrongly from a key."""
+    if wide:
+        monkeypatch.setattr(neighbors, "_SHORT_OFFSET_MAX", -1)
+    points = np.random.default_rng(7).random((2, 20000, 2))
+    fast = sampler.eliminate(points, 6000, tiling=tiling, progressive=True)
+    np.testing.assert_array_equal(fast, reference.eliminate(points, 6000, tiling=tiling,
+                                                            progressive=True))
