@@ -558,10 +558,11 @@ def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.
     grid finds no axes (:func:`neighbor_graph` then sweeps).
 
     Returns ``(perm, indptr, nbr, wsum, xt)``: rows, ``perm`` and ``indptr`` as from
-    :func:`neighbor_graph` (int32 where they fit); ``nbr`` holds :func:`_offset` s (int16 where every offset fits,
-    else int32), ``wsum[r]`` the sum over row r of ``rint(w_ij * scale)`` and ``xt`` (D, n) the
-    coordinates of the rows, from which :func:`quantized_pair_weight` recomputes any edge's
-    weight. Per edge that is 2 bytes instead of the 8 of an int32 row number and weight.
+    :func:`neighbor_graph` (int32 where they fit); ``nbr`` the neighbours as offsets
+    (:func:`_offset`; int16 where :func:`_offset_bound` allows, else int32), ``wsum[r]`` the
+    sum over row r of ``rint(w_ij * scale)`` and ``xt`` (D, n) the coordinates of the rows,
+    from which :func:`quantized_pair_weight` recomputes any edge's weight. Per edge that is
+    2 bytes instead of the 8 of an int32 row number and an int32 weight.
     """
     x = np.ascontiguousarray(points, dtype=np.float64)
     reach = grid_reach(x.shape[1])
