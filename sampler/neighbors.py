@@ -570,21 +570,39 @@ def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.
     if not axes.size:
         return None
     width = extent[axes] / ncell
-    start, perm, cell_of = _grid_sort(x, set_size, lo[axes], width, ncell, axes)
-    small = x.shape[0] < 2**31  # then row numbers fit int32: half the memory
-    if small:
-        perm, cell_of = perm.astype(np.int32), cell_of.astype(np.int32)
+    # Row numbers fit int32 (half the memory) where there are fewer than 2**31 samples.
+    start, perm, cell_of = _compact_sort(x, set_size, lo[axes], width, ncell, axes,
+                                         np.empty(0, np.int32 if x.shape[0] < 2**31 else np.int64))
     xt = _gather_transposed(x, perm)
     wide = _offset_bound(start, int(np.prod(ncell)), reach, ncell, set_size) > _SHORT_OFFSET_MAX
     wsum = np.empty(x.shape[0], np.int64)
-    indptr, nbr, _, _ = _grid_csr(
+    indptr, nbr = _compact_csr(
         xt, cell_of, start, axes, ncell, lo[axes], width, reach, extent, tiling,
-        squared_threshold(d_max), True, d_max, d_min, alpha, np.full(x.shape[0] // set_size, scale),
+        squared_threshold(d_max), d_max, d_min, alpha, np.full(x.shape[0] // set_size, scale),
         set_size, parallel_chunks(), np.empty(0, np.int32 if wide else np.int16), wsum)
     del cell_of, start
-    if small and indptr[-1] < 2**31:
+    if indptr[-1] < 2**31:
         indptr = indptr.astype(np.int32)
     return perm, indptr, nbr, wsum, xt
+
+
+# Python calls these two, compiled functions their callees: numba 0.68 fails to box the
+# arrays of a cached function that was loaded as the callee of another one first.
+@njit(cache=True)
+def _compact_sort(x, set_size, lo, width, ncell, axes, index_like):
+    """:func:`_grid_sort` with the order and cells as ``index_like``'s dtype."""
+    start, order, cell_of = _grid_sort(x, set_size, lo, width, ncell, axes)
+    return start, order.astype(index_like.dtype), cell_of.astype(index_like.dtype)
+
+
+@njit(cache=True)
+def _compact_csr(xt, cell_of, start, axes, ncell, lo, width, reach, extent, tiling, d2_max,
+                 d_max, d_min, alpha, scale, set_size, chunks, nbr_like, wsum):
+    """:func:`_grid_csr` of a compact graph: ``(indptr, nbr)``."""
+    indptr, nbr, _, _ = _grid_csr(xt, cell_of, start, axes, ncell, lo, width, reach, extent,
+                                  tiling, d2_max, True, d_max, d_min, alpha, scale, set_size,
+                                  chunks, nbr_like, wsum)
+    return indptr, nbr
 
 
 @njit(cache=True)

@@ -115,12 +115,34 @@ def _push_parallel(fresh, parts, indptr, nbr, q_transposed, relative, xt, extent
 
 
 @njit(cache=True)
-def initial_keys(wsum, rank, set_size, bits):
-    """Keys ``w << bits | (s - 1 - m)`` in place over the row sums ``wsum`` (row r is sample
-    m = rank[r] % s)."""
+def _initial_keys(wsum, rank, set_size, bits):
     for r in range(wsum.shape[0]):
         wsum[r] = (wsum[r] << bits) | (set_size - 1 - rank[r] % set_size)
     return wsum
+
+
+# Python calls these two, compiled functions their callees: numba 0.68 fails to box the
+# arrays of a cached function that was loaded as the callee of another one first.
+@njit(cache=True)
+def initial_keys(wsum, rank, set_size, bits):
+    """Keys ``w << bits | (s - 1 - m)`` in place over the row sums ``wsum`` (row r is sample
+    m = rank[r] % s)."""
+    return _initial_keys(wsum, rank, set_size, bits)
+
+
+@njit(cache=True)
+def compact_rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max, d_min,
+                   alpha, scale, set_size, count, bits, chunks):
+    """:func:`rounds` on initial keys ``key`` (:func:`initial_keys`), overwritten with the
+    removal keys (-1: not removed). The graph is either ``nbr`` row numbers with the
+    contributions ``q_transposed`` (``relative`` 0), or compact
+    (:func:`sampler.neighbors.compact_graph`: ``relative`` the set size, ``nbr`` offsets,
+    ``q_transposed`` empty): then each removed sample's contributions are recomputed from
+    the coordinates ``xt`` with :func:`~sampler.neighbors.quantized_pair_weight`, the same
+    integers the graph summed.
+    """
+    return _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max, d_min,
+                   alpha, scale, set_size, count, bits, chunks)
 
 
 @njit(cache=True)
@@ -139,22 +161,15 @@ def rounds(indptr, nbr, q, q_transposed, rank, set_size, count, bits, chunks):
     for p in range(n):
         for e in range(indptr[p], indptr[p + 1]):
             key[p] += q[e]
-    return compact_rounds(initial_keys(key, rank, set_size, bits), indptr, nbr, q_transposed, 0,
-                          np.empty((0, 0)), np.empty(0), False, 1.0, 0.0, 1.0, 1.0, set_size,
-                          count, bits, chunks)
+    return _rounds(_initial_keys(key, rank, set_size, bits), indptr, nbr, q_transposed, 0,
+                   np.empty((0, 0)), np.empty(0), False, 1.0, 0.0, 1.0, 1.0, set_size, count,
+                   bits, chunks)
 
 
 @njit(cache=True)
-def compact_rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max, d_min,
-                   alpha, scale, set_size, count, bits, chunks):
-    """:func:`rounds` on initial keys ``key`` (:func:`initial_keys`), overwritten with the
-    removal keys (-1: not removed). The graph is either ``nbr`` row numbers with the
-    contributions ``q_transposed`` (``relative`` 0), or compact
-    (:func:`sampler.neighbors.compact_graph`: ``relative`` the set size, ``nbr`` offsets,
-    ``q_transposed`` empty): then each removed sample's contributions are recomputed from
-    the coordinates ``xt`` with :func:`~sampler.neighbors.quantized_pair_weight`, the same
-    integers the graph summed.
-    """
+def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max, d_min, alpha,
+            scale, set_size, count, bits, chunks):
+    """:func:`compact_rounds`, for compiled callers."""
     n = indptr.shape[0] - 1
     k_sets = n // set_size
     # Live keys are >= 0; a removed sample's key k is kept as ~k < 0, which never beats a

@@ -69,8 +69,8 @@ def test_offset_bound_holds(dim, set_size, tiling, monkeypatch):
     if not tiling:
         lo, extent = points.min(axis=0), np.ptp(points, axis=0)
     axes, ncell = neighbors._layout(extent, 2 * r_max(dim, set_size // 3), set_size, reach)
-    start, _, _ = neighbors._grid_sort(points, set_size, lo[axes], extent[axes] / ncell, ncell,
-                                       axes)
+    start, _, _ = neighbors._compact_sort(points, set_size, lo[axes], extent[axes] / ncell,
+                                          ncell, axes, np.empty(0, np.int64))
     bound = neighbors._offset_bound(start, int(np.prod(ncell)), reach, ncell, set_size)
     assert 0 < np.abs(nbr).max() <= bound
 
