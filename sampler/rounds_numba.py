@@ -13,7 +13,8 @@ from numba import njit, prange
 
 from .neighbors import neighbor_row, quantized_pair_weight, set_graph
 
-# Rounds with fewer active samples run serially (a parallel launch costs more than they do).
+# Rounds with fewer active (pushes: removed) samples run serially: a parallel launch costs
+# more than they do, much more on a busy machine.
 _PARALLEL_MIN = 32768
 
 
@@ -229,7 +230,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
             n_pending = kept
         # Push the removed samples' contributions: local maxima are pairwise non-adjacent,
         # and integer sums do not depend on the order.
-        if parts > 0 and n_fresh >= _PARALLEL_MIN // 8:
+        if parts > 0 and n_fresh >= _PARALLEL_MIN:
             _push_parallel(fresh[:n_fresh], parts, indptr, nbr, q_transposed, relative, xt,
                            extent, tiling, d_max, d_min, alpha, scale, set_size, bits, key, done)
         else:
