@@ -88,3 +88,31 @@ def test_large_sets_match_the_reference(tiling, wide, monkeypatch):
     fast = sampler.eliminate(points, 6000, tiling=tiling, progressive=True)
     np.testing.assert_array_equal(fast, reference.eliminate(points, 6000, tiling=tiling,
                                                             progressive=True))
+
+
+@pytest.mark.parametrize("tiling", [True, False])
+def test_parallel_push_is_the_serial_push(tiling):
+    """The push by row blocks of alternating parity (used from 32768 removed samples on, too
+    many for a reference run) subtracts exactly what the serial push does, in two sets.
+    Catches blocks that skip or repeat removed samples, or split a set at the wrong rows."""
+    from sampler import rounds_numba
+
+    set_size, k_sets = 15000, 2
+    points = np.random.default_rng(3).random((k_sets * set_size, 2))
+    _, (perm, indptr, nbr, wsum, xt), weight_args = _graphs(points, set_size, tiling, 2)
+    bits = rounds_numba.key_bits(set_size)
+    key = rounds_numba.initial_keys(wsum, perm, set_size, bits)
+    rows, decoded = _decoded(indptr, nbr, set_size)
+    best = np.full(len(key), -1)
+    np.maximum.at(best, rows, key[decoded])
+    fresh = np.flatnonzero(key > best).astype(np.int32)  # local maxima: pairwise non-adjacent
+    parts = rounds_numba._push_parts(indptr, nbr, set_size)
+    assert parts >= 4 and len(fresh) > 500
+    done = np.zeros(k_sets, np.bool_)
+    serial, parallel = key.copy(), key.copy()
+    rounds_numba._push(fresh, 0, len(fresh), indptr, nbr, np.empty(0, np.int32), set_size, xt,
+                       *weight_args, set_size, bits, serial, done)
+    rounds_numba._push_parallel(fresh, parts, indptr, nbr, np.empty(0, np.int32), set_size, xt,
+                                *weight_args, set_size, bits, parallel, done)
+    assert np.any(serial != key)
+    np.testing.assert_array_equal(parallel, serial)
