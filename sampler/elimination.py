@@ -33,8 +33,10 @@ import functools
 import numpy as np
 
 from . import arguments, checks, reference
-from .neighbors import neighbor_graph, parallel_chunks, squared_threshold
-from .rounds_numba import eliminate_sets, key_bits, keys_fit, rounds, set_schedule
+from .neighbors import (compact_graph, max_degree, neighbor_graph, parallel_chunks,
+                        squared_threshold)
+from .rounds_numba import (compact_rounds, eliminate_sets, initial_keys, key_bits, keys_fit,
+                           removal_order, rounds, set_schedule)
 from .weights import (
     WeightFunction,
     d_min_default,
@@ -178,9 +180,13 @@ def _stages(args, stage):
     offsets = (np.arange(k_sets) * m)[:, None]
     later_stages = []
     for target, d_max in zip(*stage_schedule(args.n, args.d_max, args.dim, args.progressive)):
-        coords = np.take_along_axis(x, members[:, :, None], axis=1)
-        eliminated, survivors = stage(coords, members + offsets, target, d_max, args.d_min,
-                                      args.alpha, args.tiling, lo, extent, args.weight)
+        # The first stage sees every sample: no copies of large inputs.
+        first = members.shape[1] == m
+        coords = x if first else np.take_along_axis(x, members[:, :, None], axis=1)
+        ids = members if first and k_sets == 1 else members + offsets
+        eliminated, survivors = stage(coords, ids, target, d_max, args.d_min, args.alpha,
+                                      args.tiling, lo, extent, args.weight)
+        del coords, ids
         if members.shape[1] != m:
             later_stages.append(np.take_along_axis(members, eliminated[:, ::-1], axis=1))
         members = np.take_along_axis(members, survivors, axis=1)
@@ -197,6 +203,10 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
     if not tiling:  # the grid only needs a box holding the samples
         lo, extent = x.min(axis=0), np.ptp(x, axis=0)
     bits = key_bits(s)
+    if weight is None and backend == "numba":
+        out = _compact_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent)
+        if out is not None:
+            return out
     if weight is None:
         perm, indptr, nbr, q, _ = neighbor_graph(
             x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
@@ -215,7 +225,7 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
         np.maximum.at(max_abs, set_of_pair, np.abs(w))
         q = quantize(w, quantization_scale(max_abs)[set_of_pair])
         del set_of_pair, w, dist
-    if not keys_fit(int(np.diff(indptr).max(initial=0)), s):
+    if not keys_fit(max_degree(indptr), s):
         return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo,
                                          extent, weight)
     key = np.empty(k_sets * s, np.int64)
@@ -228,6 +238,29 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
 
         key[perm] = drjit_rounds(indptr, nbr, q, perm, s, s - target, bits, backend=backend)
     return _sequential_order(key, k_sets, s, s - target)
+
+
+def _compact_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent):
+    """:func:`fast_stage` on the default weight's compact grid graph (no stored weights:
+    a quarter of the memory per edge), in numba; None where the grid does not apply. Each
+    array goes as soon as it is no longer needed: this is the path of the largest sets."""
+    k_sets, s, dim = coords.shape
+    compact = compact_graph(coords.reshape(k_sets * s, dim), s, lo, extent, tiling, d_max, d_min,
+                            alpha, quantization_scale(1.0))
+    if compact is None:
+        return None
+    perm, indptr, nbr, wsum, xt = compact
+    del compact
+    if not keys_fit(max_degree(indptr), s):
+        return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo,
+                                         extent, None)
+    bits = key_bits(s)
+    key = initial_keys(wsum, perm, s, bits)
+    del perm, wsum
+    compact_rounds(key, indptr, nbr, np.empty(0, np.int32), s, xt, extent, tiling, d_max, d_min,
+                   alpha, float(quantization_scale(1.0)), s, s - target, bits, parallel_chunks())
+    del indptr, nbr, xt
+    return removal_order(key, s, s - target, bits)
 
 
 def _reverse_edges(indptr, nbr):
