@@ -30,6 +30,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from .neighbors_tree import tree_graph
 from .weights import default_weight_scalar
 
 # Cells are made this much wider than d_max, so rounding in the cell computation can never
@@ -467,6 +468,9 @@ def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np
     n_sets = n // set_size
     if scale is None:
         scale = np.ones(n_sets)
+    if x.shape[1] > 3:
+        return tree_graph(x, set_size, extent, tiling, squared_threshold(d_max), default, d_max,
+                          d_min, alpha, scale, parallel_chunks())
     reach = grid_reach(x.shape[1])
     axes, ncell = _layout(extent, d_max, set_size, reach)
     if axes.size:
@@ -499,6 +503,10 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     :func:`grid_layout` finds axes, else the sweep)."""
     s = x.shape[0]
     scales = np.full(1, scale)
+    if x.shape[1] > 3:
+        perm, indptr, nbr, quantized, _ = tree_graph(x, s, extent, tiling, d2_max, True, d_max,
+                                                     d_min, alpha, scales, 0)
+        return perm, indptr, nbr, quantized
     reach = grid_reach(x.shape[1])
     axes, ncell = grid_layout(extent, d_max, s, reach)
     if axes.shape[0] > 0:

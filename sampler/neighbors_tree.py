@@ -1,18 +1,18 @@
-"""Fixed-radius neighbour graphs above 3D: a k-d tree of leaf buckets (numba).
+"""Fixed-radius neighbour graphs above 3D: a k-d tree of leaf blocks (numba).
 
-The same graph as :func:`sampler.neighbors.neighbor_graph` (every ordered pair within
-``d_max`` in the same set, the same distance floats, so the same edges and weights), found
-without cells: in 5D-6D ``d_max`` is a third of the box, a ball of radius ``d_max`` holds about
-5 % of the cube around it, and cells (of any width) around a sample hold 30-40 times more
-candidates than neighbours, in short runs.
+The same graph as the grid and the sweep of :mod:`sampler.neighbors` (every ordered pair
+within ``d_max`` in the same set, the same distance floats, so the same edges and weights),
+found without cells: in 5D-6D ``d_max`` is a third of the box, and the cells around a sample
+(of any width) hold 30-40 times more samples than its neighbours, in short runs.
 
 Each set's samples are split at the median of the axis of largest spread, level by level,
-into 2**L leaves of at most :data:`LEAF_SIZE` samples (a balanced tree in heap order, so a
-node's samples are one contiguous range). Every node keeps the tight bounding box of its
-samples. A leaf's candidate leaves are those whose box lies within ``d_max`` of its own
-(one walk of the tree per leaf); a sample tests a candidate leaf only if the leaf's box lies
-within ``d_max`` of the sample, and then against all its samples at once (one contiguous run,
-vectorized over the run).
+into blocks of :data:`LEAF_SIZE` samples (the last one of a set shorter): a balanced tree in
+heap order whose leaves hold one block or none, so every node's samples are one contiguous
+range. Every node keeps the tight bounding box of its samples. The candidate leaves of a
+query node (:data:`GROUP_LEVELS` above the leaves) are those whose box lies within ``d_max`` of
+its box (one walk of the tree per query node); each of its samples bounds its distance to all
+of their boxes at once (a loop that vectorizes) and tests the samples of the leaves within
+``d_max``, a whole block at a time (coordinates padded with infinity, a loop of fixed length).
 
 Bounds are exact, without margins: with ``x`` in ``[lo, hi]`` and ``y`` in ``[lo', hi']``,
 ``fl(y - x) >= fl(lo' - hi)`` (rounding is monotone), so every per-axis gap, its square and
@@ -23,28 +23,50 @@ least ``t`` and ``L`` less the largest ``t``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import _row_test
+from .weights import default_weight_scalar
 
-#: Most samples per leaf: a sample's test against one leaf costs about as much as this many
-#: pair tests would (box bound, loop set-up), and larger leaves test more far samples.
+#: Samples per leaf block: one sample's test against a block costs about as much as its
+#: box bound and loop set-up; larger blocks test more far samples.
 LEAF_SIZE = 16
-#: Levels above the leaves of the nodes whose samples share one walk of the tree.
-GROUP_LEVELS = 2
+#: Levels above the leaves of the query nodes, whose samples share one walk of the tree.
+GROUP_LEVELS = 1
 # Every this many query nodes of a chunk, one counts its degrees; regions get this slack.
 _PROBE_STRIDE = 16
 _PROBE_SLACK = 1.15
 
 
 @njit(cache=True)
-def tree_depth(set_size, leaf_size):
-    """Levels L of the tree: the smallest L with ceil(s / 2**L) <= ``leaf_size``."""
+def tree_depth(set_size):
+    """Levels L of a set's tree: the smallest L with 2**L >= ceil(s / LEAF_SIZE) blocks."""
+    blocks = (set_size + LEAF_SIZE - 1) // LEAF_SIZE
     depth = 0
-    while (set_size + (1 << depth) - 1) >> depth > leaf_size:
+    while (1 << depth) < blocks:
         depth += 1
     return depth
+
+
+@njit(cache=True, inline="always")
+def _start(t, level, set_size):
+    """The first row of node t mod 2**level of level ``level`` of set t // 2**level's tree
+    (or the end of that set for the node after its last): node j holds the blocks from
+    floor(j B / 2**level) on (B blocks), so children split their parent's range."""
+    k = t >> level
+    j = t - (k << level)
+    blocks = (set_size + LEAF_SIZE - 1) // LEAF_SIZE
+    return k * set_size + min(set_size, LEAF_SIZE * ((j * blocks) >> level))
+
+
+@njit(cache=True, inline="always")
+def _end(t, level, set_size):
+    """The row after the last of node t (as for :func:`_start`)."""
+    if (t + 1) % (1 << level):
+        return _start(t + 1, level, set_size)
+    return ((t >> level) + 1) * set_size
 
 
 @njit(cache=True, inline="always")
@@ -98,12 +120,11 @@ def _select(keys, idx, kth):
 def build_trees(x, set_size, depth):
     """Sort the samples of each set into the leaves of its tree; returns ``(perm, lo, hi)``:
     ``perm`` the samples in leaf order (sets kept in order), ``lo``/``hi`` (K * nodes, D) the
-    bounding box of each node (set k's nodes from k * (2**(depth + 1) - 1) on, heap order).
-
-    Node j of level l (heap index 2**l - 1 + j) holds positions floor(j s / 2**l) up to
-    floor((j + 1) s / 2**l) of its set, so a node's children split its range; each split puts
-    the smaller coordinates of the axis of largest spread first. (Any split gives the same
-    graph: the boxes are those of the samples each node ends up with.)"""
+    bounding box of each node (set k's nodes from k * (2**(depth + 1) - 1) on, heap order:
+    node j of level l at 2**l - 1 + j, its samples from :func:`_start`); an empty leaf's box
+    is empty (lo = inf, hi = -inf). Each split puts the smaller coordinates of the axis of
+    largest spread first (any split gives the same graph: the boxes are those of the samples
+    each node ends up with)."""
     n, dim = x.shape
     n_sets = n // set_size
     nodes = (1 << (depth + 1)) - 1
@@ -111,10 +132,11 @@ def build_trees(x, set_size, depth):
     for level in range(depth):
         width = 1 << level
         for t in prange(n_sets * width):
-            k = t // width
-            j = t % width
-            a = k * set_size + ((j * set_size) >> level)
-            b = k * set_size + (((j + 1) * set_size) >> level)
+            a = _start(t, level, set_size)
+            b = _end(t, level, set_size)
+            mid = _start(2 * t + 1, level + 1, set_size)
+            if mid <= a or mid >= b:
+                continue
             best = 0
             spread = -1.0
             for ax in range(dim):
@@ -130,17 +152,14 @@ def build_trees(x, set_size, depth):
             keys = np.empty(b - a)
             for r in range(a, b):
                 keys[r - a] = x[perm[r], best]
-            mid = k * set_size + (((2 * j + 1) * set_size) >> (level + 1))
             _select(keys, perm[a:b], mid - a)
     lo = np.empty((n_sets * nodes, dim))
     hi = np.empty((n_sets * nodes, dim))
     first_leaf = (1 << depth) - 1
     for t in prange(n_sets << depth):
-        k = t >> depth
-        j = t - (k << depth)
-        node = k * nodes + first_leaf + j
-        a = k * set_size + ((j * set_size) >> depth)
-        b = k * set_size + (((j + 1) * set_size) >> depth)
+        node = (t >> depth) * nodes + first_leaf + (t & ((1 << depth) - 1))
+        a = _start(t, depth, set_size)
+        b = _end(t, depth, set_size)
         for ax in range(dim):
             low = np.inf
             high = -np.inf
@@ -160,20 +179,22 @@ def build_trees(x, set_size, depth):
 
 
 @njit(cache=True)
-def _tree_rows(g0, g1, xt, lo, hi, set_size, depth, group, extent, tiling, d2_max, default,
-               d_max, d_min, alpha, scale, counts, nbr, quantized, dist, pos, limit):
-    """Rows of the samples of query nodes g0..g1-1 (node t = k 2**(depth - group) + j: node j
-    of level depth - group of set k's tree), in leaf order: every q within d_max of p.
+def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, default, d_max,
+               d_min, alpha, scale, counts, nbr, quantized, dist, pos, limit):
+    """Rows of the samples of query nodes g0..g1-1 (node t: node t mod 2**level of level
+    depth - GROUP_LEVELS of set t // 2**level's tree), in leaf order: every q within d_max.
 
-    A query node's candidate leaves come from one walk of the tree, pruned by the box-to-box
-    bound; each of its samples then bounds its distance to all of them at once (a loop that
-    vectorizes) and tests the samples of the leaves within d_max (:func:`_row_test`). xt (D, n):
-    the coordinates in leaf order, transposed. counts[p] gets p's degree; hits are stored from
-    ``pos`` on while they fit below ``limit``. Returns ``pos`` plus the number of hits (stored
-    or not)."""
+    xt (D, n): the coordinates in leaf order, transposed; xb (D, K B LEAF_SIZE): the same, set
+    k's block c from (k B + c) LEAF_SIZE on, padded with infinity (never within d_max). A hit's
+    squared distance is summed in axis order (the same floats as everywhere). counts[p] gets
+    p's degree; hits are stored from ``pos`` on while they fit below ``limit`` (a block's hits
+    all or none, and none after the first that does not fit). Returns ``pos`` plus the number
+    of hits (stored or not)."""
+    group = min(GROUP_LEVELS, depth)
+    level = depth - group
     nodes = (1 << (depth + 1)) - 1
     first_leaf = (1 << depth) - 1
-    level = depth - group
+    blocks = (set_size + LEAF_SIZE - 1) // LEAF_SIZE
     dim = xt.shape[0]
     leaves = np.empty(1 << depth, np.int64)
     box_lo = np.empty((dim, 1 << depth))
@@ -181,14 +202,13 @@ def _tree_rows(g0, g1, xt, lo, hi, set_size, depth, group, extent, tiling, d2_ma
     bound2 = np.empty(1 << depth)
     near = np.empty(1 << depth, np.int64)
     stack = np.empty(depth + 2, np.int64)
-    longest = (set_size + (1 << depth) - 1) >> depth
-    cand = np.empty(longest, np.int64)
-    cand_d2 = np.empty(longest)
+    acc = np.empty(LEAF_SIZE)
+    cand = np.empty(LEAF_SIZE, np.int64)
+    cand_d2 = np.empty(LEAF_SIZE)
     for t in range(g0, g1):
         k = t >> level
-        j = t - (k << level)
         base = k * nodes
-        query = base + (1 << level) - 1 + j
+        query = base + (1 << level) - 1 + (t - (k << level))
         found = 0
         stack[0] = 0
         top = 1
@@ -198,7 +218,7 @@ def _tree_rows(g0, g1, xt, lo, hi, set_size, depth, group, extent, tiling, d2_ma
             if not _bound(query, base + node, lo, hi, lo, hi, extent, tiling, d2_max):
                 continue
             if node >= first_leaf:
-                leaves[found] = node - first_leaf
+                leaves[found] = ((node - first_leaf) * blocks) >> depth  # its block
                 for ax in range(dim):
                     box_lo[ax, found] = lo[base + node, ax]
                     box_hi[ax, found] = hi[base + node, ax]
@@ -208,8 +228,7 @@ def _tree_rows(g0, g1, xt, lo, hi, set_size, depth, group, extent, tiling, d2_ma
                 stack[top + 1] = 2 * node + 1
                 top += 2
         sc = scale[k]
-        for p in range(k * set_size + ((j * set_size) >> level),
-                       k * set_size + (((j + 1) * set_size) >> level)):
+        for p in range(_start(t, level, set_size), _end(t, level, set_size)):
             bound2[:found] = 0.0
             for ax in range(dim):
                 xp = xt[ax, p]
@@ -219,30 +238,50 @@ def _tree_rows(g0, g1, xt, lo, hi, set_size, depth, group, extent, tiling, d2_ma
                     if tiling:
                         gap = min(gap, span - max(box_hi[ax, c] - xp, xp - box_lo[ax, c]))
                     bound2[c] += gap * gap
-            hits = 0
+            n_near = 0
             for c in range(found):
-                near[hits] = leaves[c]
-                hits += bound2[c] <= d2_max
+                near[n_near] = leaves[c]
+                n_near += bound2[c] <= d2_max
             first = pos
-            for h in range(hits):
-                b = near[h]
-                pos = _row_test(p, k * set_size + ((b * set_size) >> depth),
-                                k * set_size + (((b + 1) * set_size) >> depth), xt, extent,
-                                tiling, d2_max, nbr, quantized, dist, default, d_max, d_min,
-                                alpha, sc, pos, limit, cand, cand_d2)
+            for h in range(n_near):
+                q0 = k * set_size + near[h] * LEAF_SIZE
+                slot = (k * blocks + near[h]) * LEAF_SIZE
+                acc[:] = 0.0
+                for ax in range(dim):
+                    xp = xt[ax, p]
+                    span = extent[ax]
+                    for i in range(LEAF_SIZE):
+                        d = abs(xp - xb[ax, slot + i])
+                        if tiling:
+                            d = min(d, span - d)
+                        acc[i] += d * d
+                hits = 0
+                for i in range(LEAF_SIZE):
+                    cand[hits] = q0 + i
+                    cand_d2[hits] = acc[i]
+                    hits += (acc[i] <= d2_max) & (q0 + i != p)
+                if pos + hits <= limit:
+                    for i in range(hits):
+                        nbr[pos + i] = cand[i]
+                        if default:
+                            quantized[pos + i] = np.int32(np.rint(default_weight_scalar(
+                                math.sqrt(cand_d2[i]), d_max, d_min, alpha) * sc))
+                        else:
+                            dist[pos + i] = math.sqrt(cand_d2[i])
+                pos += hits
             counts[p] = pos - first
     return pos
 
 
 @njit(cache=True, parallel=True)
-def _tree_chunks(q0, q1, start, limit, used, xt, lo, hi, set_size, depth, group, extent,
+def _tree_chunks(q0, q1, start, limit, used, xt, xb, lo, hi, set_size, depth, extent,
                  tiling, d2_max, default, d_max, d_min, alpha, scale, counts, nbr, quantized,
                  dist):
     """:func:`_tree_rows` of query nodes q0[c]..q1[c]-1 for every task c, in parallel, task
     c storing from start[c] on below limit[c]; used[c] = its number of pairs (more than
     fits: those past the first row that did not fit are not stored)."""
     for c in prange(q0.shape[0]):
-        used[c] = _tree_rows(q0[c], q1[c], xt, lo, hi, set_size, depth, group, extent, tiling,
+        used[c] = _tree_rows(q0[c], q1[c], xt, xb, lo, hi, set_size, depth, extent, tiling,
                              d2_max, default, d_max, d_min, alpha, scale, counts, nbr,
                              quantized, dist, start[c], limit[c]) - start[c]
 
@@ -261,89 +300,86 @@ def _move(nbr, quantized, dist, default, src, dst, m):
             dist[dst + t] = dist[src + t]
 
 
-@njit(cache=True, inline="always")
-def _query_start(t, set_size, level):
-    """The first row of query node t (node t mod 2**level of level ``level`` of set
-    t // 2**level), or of the set after the last node."""
-    k = t >> level
-    return k * set_size + (((t - (k << level)) * set_size) >> level)
-
-
 @njit(cache=True)
-def _probe_rate(q0, q1, stride, xt, lo, hi, set_size, depth, group, extent, tiling, d2_max,
+def _probe_rate(q0, q1, stride, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max,
                 default, d_max, d_min, alpha, scale, counts):
     """The mean degree of the samples of every ``stride``-th query node of q0..q1-1 (counted,
     not stored)."""
-    level = depth - group
+    level = depth - min(GROUP_LEVELS, depth)
     empty_i = np.empty(0, np.int32)
     empty_f = np.empty(0, np.float64)
     hits = 0
     samples = 0
     for t in range(q0, q1, stride):
-        hits += _tree_rows(t, t + 1, xt, lo, hi, set_size, depth, group, extent, tiling,
+        hits += _tree_rows(t, t + 1, xt, xb, lo, hi, set_size, depth, extent, tiling,
                            d2_max, default, d_max, d_min, alpha, scale, counts, empty_i,
                            empty_i, empty_f, 0, 0)
-        samples += _query_start(t + 1, set_size, level) - _query_start(t, set_size, level)
+        samples += _end(t, level, set_size) - _start(t, level, set_size)
     return hits / max(samples, 1)
 
 
 @njit(cache=True, parallel=True)
-def _tree_probe(chunks, stride, xt, lo, hi, set_size, depth, group, extent, tiling, d2_max,
+def _tree_probe(chunks, stride, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max,
                 default, d_max, d_min, alpha, scale, counts):
     """:func:`_probe_rate` of every chunk of query nodes, in parallel: untiled, chunks near
     the faces of the box have far fewer neighbours than central ones."""
-    queries = (xt.shape[1] // set_size) << (depth - group)
+    queries = (xt.shape[1] // set_size) << (depth - min(GROUP_LEVELS, depth))
     rate = np.empty(chunks)
     for k in prange(chunks):
-        rate[k] = _probe_rate(k * queries // chunks, (k + 1) * queries // chunks, stride, xt,
-                              lo, hi, set_size, depth, group, extent, tiling, d2_max, default,
+        rate[k] = _probe_rate(k * queries // chunks, (k + 1) * queries // chunks, stride, xt, xb,
+                              lo, hi, set_size, depth, extent, tiling, d2_max, default,
                               d_max, d_min, alpha, scale, counts)
     return rate
 
 
 @njit(cache=True)
-def _run_tasks(q0, q1, start, limit, used, xt, lo, hi, set_size, depth, group, extent, tiling,
+def _run_tasks(q0, q1, start, limit, used, xt, xb, lo, hi, set_size, depth, extent, tiling,
                d2_max, default, d_max, d_min, alpha, scale, counts, nbr, quantized, dist):
     """:func:`_tree_chunks`, serially for a single task (also inside another parallel loop)."""
     if q0.shape[0] == 1:
-        used[0] = _tree_rows(q0[0], q1[0], xt, lo, hi, set_size, depth, group, extent, tiling,
+        used[0] = _tree_rows(q0[0], q1[0], xt, xb, lo, hi, set_size, depth, extent, tiling,
                              d2_max, default, d_max, d_min, alpha, scale, counts, nbr,
                              quantized, dist, start[0], limit[0]) - start[0]
     else:
-        _tree_chunks(q0, q1, start, limit, used, xt, lo, hi, set_size, depth, group, extent,
+        _tree_chunks(q0, q1, start, limit, used, xt, xb, lo, hi, set_size, depth, extent,
                      tiling, d2_max, default, d_max, d_min, alpha, scale, counts, nbr,
                      quantized, dist)
 
 
 @njit(cache=True)
 def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha, scale,
-               chunks, leaf_size=LEAF_SIZE, group_levels=GROUP_LEVELS):
+               chunks):
     """``(perm, indptr, nbr, quantized, dist)`` as from
     :func:`sampler.neighbors.neighbor_graph`, by the k-d trees: rows in leaf order, in one
     pass over chunks of query nodes (``chunks`` > 0: in parallel, else one serial chunk),
     each storing into a region sized from the degrees of a sample of its own query nodes (a
     second pass only where a chunk overflows), then moved together in place."""
     n = x.shape[0]
-    depth = tree_depth(set_size, leaf_size)
-    group = min(group_levels, depth)
-    level = depth - group
+    depth = tree_depth(set_size)
+    level = depth - min(GROUP_LEVELS, depth)
     perm, lo, hi = build_trees(x, set_size, depth)
     xt = np.ascontiguousarray(x[perm].T)
+    n_sets = n // set_size
+    blocks = (set_size + LEAF_SIZE - 1) // LEAF_SIZE
+    xb = np.full((x.shape[1], n_sets * blocks * LEAF_SIZE), np.inf)
+    for k in range(n_sets):
+        xb[:, k * blocks * LEAF_SIZE:k * blocks * LEAF_SIZE + set_size] = \
+            xt[:, k * set_size:(k + 1) * set_size]
     queries = (n // set_size) << level
     chunks = max(1, min(queries, chunks))
     counts = np.zeros(n, np.int64)
     stride = max(1, min(queries // chunks, _PROBE_STRIDE))
     if chunks > 1:
-        rate = _tree_probe(chunks, stride, xt, lo, hi, set_size, depth, group, extent, tiling,
+        rate = _tree_probe(chunks, stride, xt, xb, lo, hi, set_size, depth, extent, tiling,
                            d2_max, default, d_max, d_min, alpha, scale, counts)
     else:
-        rate = np.full(1, _probe_rate(0, queries, stride, xt, lo, hi, set_size, depth, group,
+        rate = np.full(1, _probe_rate(0, queries, stride, xt, xb, lo, hi, set_size, depth,
                                       extent, tiling, d2_max, default, d_max, d_min, alpha,
                                       scale, counts))
     region = np.zeros(chunks + 1, np.int64)
     for k in range(chunks):
-        rows = (_query_start((k + 1) * queries // chunks, set_size, level)
-                - _query_start(k * queries // chunks, set_size, level))
+        rows = (_end((k + 1) * queries // chunks - 1, level, set_size)
+                - _start(k * queries // chunks, level, set_size))
         region[k + 1] = region[k] + int(_PROBE_SLACK * rate[k] * rows) + 256
     q0 = np.arange(chunks) * queries // chunks
     q1 = np.arange(1, chunks + 1) * queries // chunks
@@ -352,7 +388,7 @@ def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha
     nbr = np.empty(size, np.int32)
     quantized = np.empty(size if default else 0, np.int32)
     dist = np.empty(0 if default else size, np.float64)
-    _run_tasks(q0, q1, region[:-1], region[1:], used, xt, lo, hi, set_size, depth, group,
+    _run_tasks(q0, q1, region[:-1], region[1:], used, xt, xb, lo, hi, set_size, depth,
                extent, tiling, d2_max, default, d_max, d_min, alpha, scale, counts, nbr,
                quantized, dist)
     final = np.zeros(chunks + 1, np.int64)
@@ -366,8 +402,7 @@ def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha
             kept[k] = 0
             t = q0[k]
             while True:
-                rows = counts[_query_start(t, set_size, level):
-                              _query_start(t + 1, set_size, level)].sum()
+                rows = counts[_start(t, level, set_size):_end(t, level, set_size)].sum()
                 if kept[k] + rows > region[k + 1] - region[k]:
                     break
                 kept[k] += rows
@@ -397,7 +432,7 @@ def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha
     redo = np.flatnonzero(resume < q1)
     if redo.shape[0] > 0:  # the rest of the chunks that overflowed, in their final place
         _run_tasks(resume[redo], q1[redo], final[redo] + kept[redo], final[redo + 1],
-                   np.empty(redo.shape[0], np.int64), xt, lo, hi, set_size, depth, group,
+                   np.empty(redo.shape[0], np.int64), xt, xb, lo, hi, set_size, depth,
                    extent, tiling, d2_max, default, d_max, d_min, alpha, scale, counts, nbr,
                    quantized, dist)
     at = final[chunks]
