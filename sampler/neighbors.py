@@ -17,6 +17,9 @@ Two strategies:
   sweep along the first axis: sort each set by x_0 and test only pairs whose x_0 differ by at
   most d_max (circularly when tiling).
 
+Above 3D both give way to a k-d tree of leaf blocks (:mod:`sampler.neighbors_tree`): the
+same graph, with rows in leaf order.
+
 Several sets (rows k*s ... k*s + s - 1 of ``points`` form set k) share one graph; samples of
 different sets are never neighbours. The graph's rows are the samples in a spatially coherent
 order (by cell, or by x_0), which keeps the elimination rounds' memory accesses local.

@@ -352,8 +352,9 @@ def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha
     """``(perm, indptr, nbr, quantized, dist)`` as from
     :func:`sampler.neighbors.neighbor_graph`, by the k-d trees: rows in leaf order, in one
     pass over chunks of query nodes (``chunks`` > 0: in parallel, else one serial chunk),
-    each storing into a region sized from the degrees of a sample of its own query nodes (a
-    second pass only where a chunk overflows), then moved together in place."""
+    each storing into a region sized from the degrees of every :data:`_PROBE_STRIDE`-th of its
+    own query nodes; then every chunk moves in place to its final offset, and the chunks that
+    overflowed run again from their first query node not stored."""
     n = x.shape[0]
     depth = tree_depth(set_size)
     level = depth - min(GROUP_LEVELS, depth)
