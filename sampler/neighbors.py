@@ -17,6 +17,9 @@ Two strategies:
   sweep along the first axis: sort each set by x_0 and test only pairs whose x_0 differ by at
   most d_max (circularly when tiling).
 
+Above 3D both give way to a k-d tree of leaf blocks (:mod:`sampler.neighbors_tree`): the
+same graph, with rows in leaf order.
+
 Several sets (rows k*s ... k*s + s - 1 of ``points`` form set k) share one graph; samples of
 different sets are never neighbours. The graph's rows are the samples in a spatially coherent
 order (by cell, or by x_0), which keeps the elimination rounds' memory accesses local.
@@ -30,6 +33,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from .neighbors_tree import tree_graph
 from .weights import default_weight_scalar
 
 # Cells are made this much wider than d_max, so rounding in the cell computation can never
@@ -527,6 +531,9 @@ def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np
     n_sets = n // set_size
     if scale is None:
         scale = np.ones(n_sets)
+    if x.shape[1] > 3:
+        return tree_graph(x, set_size, extent, tiling, squared_threshold(d_max), default, d_max,
+                          d_min, alpha, scale, parallel_chunks())
     reach = grid_reach(x.shape[1])
     axes, ncell = _layout(extent, d_max, set_size, reach)
     if axes.size:
@@ -832,6 +839,10 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     :func:`_grid_graph`."""
     s = x.shape[0]
     scales = np.full(1, scale)
+    if x.shape[1] > 3:
+        perm, indptr, nbr, quantized, _ = tree_graph(x, s, extent, tiling, d2_max, True, d_max,
+                                                     d_min, alpha, scales, 0)
+        return perm, indptr, nbr, quantized
     reach = grid_reach(x.shape[1])
     axes, ncell = grid_layout(extent, d_max, s, reach)
     if axes.shape[0] > 0 and reach == 1:  # each pair once
