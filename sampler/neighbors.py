@@ -34,6 +34,10 @@ import numpy as np
 from numba import njit, prange
 
 from .neighbors_tree import tree_graph
+
+#: Above this many dimensions every graph comes from the k-d tree (:mod:`.neighbors_tree`):
+#: the grid's cells no longer follow the d_max ball there (docs/benchmarks.md).
+GRID_MAX_DIM = 3
 from .weights import default_weight_scalar
 
 # Cells are made this much wider than d_max, so rounding in the cell computation can never
@@ -531,7 +535,7 @@ def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np
     n_sets = n // set_size
     if scale is None:
         scale = np.ones(n_sets)
-    if x.shape[1] > 3:
+    if x.shape[1] > GRID_MAX_DIM:
         return tree_graph(x, set_size, extent, tiling, squared_threshold(d_max), default, d_max,
                           d_min, alpha, scale, parallel_chunks())
     reach = grid_reach(x.shape[1])
@@ -561,8 +565,9 @@ def neighbor_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np
 
 def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.ndarray,
                   tiling: bool, d_max: float, d_min: float, alpha: float, scale: float):
-    """The grid's graph for the default weight without per-edge weights, or None where the
-    grid finds no axes (:func:`neighbor_graph` then sweeps).
+    """The grid's graph for the default weight without per-edge weights, or None above
+    :data:`GRID_MAX_DIM` dimensions and where the grid finds no axes (:func:`neighbor_graph`
+    then uses the k-d tree or sweeps).
 
     Returns ``(perm, indptr, nbr, wsum, xt)``: rows, ``perm`` and ``indptr`` as from
     :func:`neighbor_graph` (int32 where they fit); ``nbr`` the neighbours as offsets
@@ -572,6 +577,8 @@ def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.
     2 bytes instead of the 8 of an int32 row number and an int32 weight.
     """
     x = np.ascontiguousarray(points, dtype=np.float64)
+    if x.shape[1] > GRID_MAX_DIM:
+        return None
     reach = grid_reach(x.shape[1])
     axes, ncell = _layout(extent, d_max, set_size, reach)
     if not axes.size:
@@ -835,11 +842,10 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     """The graph of one (s, D) set, serially, with quantized default weights (``scale``):
     ``(perm, indptr, nbr, quantized)`` as from :func:`neighbor_graph` (the grid where
     :func:`grid_layout` finds axes, else the sweep). In 1D-3D the grid tests each pair once
-    (:func:`_half_grid_pairs`, then :func:`_mirror`); above, the pruned rows of
-    :func:`_grid_graph`."""
+    (:func:`_half_grid_pairs`, then :func:`_mirror`); above, the k-d tree."""
     s = x.shape[0]
     scales = np.full(1, scale)
-    if x.shape[1] > 3:
+    if x.shape[1] > GRID_MAX_DIM:
         perm, indptr, nbr, quantized, _ = tree_graph(x, s, extent, tiling, d2_max, True, d_max,
                                                      d_min, alpha, scales, 0)
         return perm, indptr, nbr, quantized

@@ -33,7 +33,7 @@ def _decoded(indptr, nbr, set_size):
 
 
 @pytest.mark.parametrize("tiling", [True, False])
-@pytest.mark.parametrize("dim, set_size, k_sets", [(2, 6000, 2), (3, 4000, 1), (4, 3000, 2)])
+@pytest.mark.parametrize("dim, set_size, k_sets", [(2, 6000, 2), (3, 4000, 1), (3, 3000, 2)])
 def test_compact_graph_is_the_stored_graph(dim, set_size, k_sets, tiling):
     """Same rows, same neighbours (offsets decoded, wrapping in the right set), the row sums
     and every edge's recomputed weight equal to the stored quantized weights. Catches a wrong
@@ -54,8 +54,18 @@ def test_compact_graph_is_the_stored_graph(dim, set_size, k_sets, tiling):
     np.testing.assert_array_equal(xt, points[perm].T)
 
 
+@pytest.mark.parametrize("dim", [4, 6])
+def test_no_compact_graph_above_three_dimensions(dim):
+    """Above 3D the k-d tree builds every graph: the compact grid graph declines, so that
+    ``fast_stage`` falls back to :func:`neighbor_graph`. Catches a 6D stage that takes the
+    grid again (the same output, several times slower)."""
+    points = np.random.default_rng(dim).random((3000, dim))
+    assert neighbors.compact_graph(points, 3000, np.zeros(dim), np.ones(dim), True,
+                                   2 * r_max(dim, 1000), 0.0, 8.0, 1.0) is None
+
+
 @pytest.mark.parametrize("tiling", [True, False])
-@pytest.mark.parametrize("dim, set_size", [(2, 20000), (3, 8000), (4, 5000), (5, 4000)])
+@pytest.mark.parametrize("dim, set_size", [(2, 20000), (3, 8000), (3, 3000)])
 def test_offset_bound_holds(dim, set_size, tiling, monkeypatch):
     """The bound that picks int16 offsets is at least every edge's |offset| (with int32
     offsets forced, so nothing is cut). Catches a bound that forgets a wrap or a row of cells."""
