@@ -314,28 +314,32 @@ def test_dask_cluster_survives_a_killed_worker(embedded, tmp_path):
 
 
 def test_interrupted_driver_resumes_without_duplicates(embedded, tmp_path):
+    """SIGINT to the driver: exit 130 with the finished rows stored; a rerun skips them,
+    runs the rest once, and gives the uninterrupted run's rows. Eight seeds (40 jobs, a few
+    seconds) so that the sweep cannot end before the signal, however fast the machine."""
     config = tmp_path / "s.json"
-    config.write_text(json.dumps(CONFIG))
+    config.write_text(json.dumps({**CONFIG, "seeds": list(range(8))}))
     out = tmp_path / "out"
     command = [sys.executable, "-m", "render", "sweep", str(config), "--out", str(out)]
     proc = subprocess.Popen(command, env=_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        _wait_for_rows(out, 1, proc)  # interrupt early: 9 jobs left is time enough on a busy machine
+        _wait_for_rows(out, 1, proc)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
         sweep.stop_processes([proc])
     assert proc.returncode == 130, err
     first = _stored(out)
-    assert 1 <= len(first) < 10, "the sweep ended before the interrupt"
-    done = subprocess.run(command, env=_env(), capture_output=True, text=True, timeout=120)
+    assert 1 <= len(first) < 40, "the sweep ended before the interrupt"
+    done = subprocess.run(command, env=_env(), capture_output=True, text=True, timeout=180)
     assert done.returncode == 0, done.stderr
     assert f"{len(first)} already in" in done.stdout
     final = _stored(out)
     assert final[:len(first)] == first  # the finished jobs were neither re-run nor re-recorded
-    assert len(final) == len({k for k, _ in final}) == 10
-    assert sweep.same_results(json.loads((out / "rows.json").read_text()), embedded[1])
+    assert len(final) == len({k for k, _ in final}) == 40
+    rows = {r["key"]: r for r in json.loads((out / "rows.json").read_text())}
+    assert sweep.same_results([rows[r["key"]] for r in embedded[1]], embedded[1])
 
 
 def test_local_pool_gives_the_same_rows(embedded, tmp_path):
