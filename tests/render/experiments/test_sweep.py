@@ -321,8 +321,11 @@ def test_interrupted_driver_resumes_without_duplicates(embedded, tmp_path):
     config.write_text(json.dumps({**CONFIG, "seeds": list(range(8))}))
     out = tmp_path / "out"
     command = [sys.executable, "-m", "render", "sweep", str(config), "--out", str(out)]
+    # A parent that ignores SIGINT (as some earlier test's cluster leaves pytest) would pass
+    # that on, and Python then raises no KeyboardInterrupt: the child restores the default.
     proc = subprocess.Popen(command, env=_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _wait_for_rows(out, 1, proc)
         proc.send_signal(signal.SIGINT)
