@@ -51,6 +51,18 @@ def tree_depth(set_size):
 
 
 @njit(cache=True, inline="always")
+def _range_bounds(x, perm, a, b, ax):
+    """Lowest and highest coordinate ``ax`` of the samples ``perm[a:b]``."""
+    low = np.inf
+    high = -np.inf
+    for r in range(a, b):
+        v = x[perm[r], ax]
+        low = min(low, v)
+        high = max(high, v)
+    return low, high
+
+
+@njit(cache=True, inline="always")
 def _start(t, level, set_size):
     """The first row of node t mod 2**level of level ``level`` of set t // 2**level's tree
     (or the end of that set for the node after its last): node j holds the blocks from
@@ -140,12 +152,7 @@ def build_trees(x, set_size, depth):
             best = 0
             spread = -1.0
             for ax in range(dim):
-                low = np.inf
-                high = -np.inf
-                for r in range(a, b):
-                    v = x[perm[r], ax]
-                    low = min(low, v)
-                    high = max(high, v)
+                low, high = _range_bounds(x, perm, a, b, ax)
                 if high - low > spread:
                     spread = high - low
                     best = ax
@@ -161,14 +168,7 @@ def build_trees(x, set_size, depth):
         a = _start(t, depth, set_size)
         b = _end(t, depth, set_size)
         for ax in range(dim):
-            low = np.inf
-            high = -np.inf
-            for r in range(a, b):
-                v = x[perm[r], ax]
-                low = min(low, v)
-                high = max(high, v)
-            lo[node, ax] = low
-            hi[node, ax] = high
+            lo[node, ax], hi[node, ax] = _range_bounds(x, perm, a, b, ax)
     for k in prange(n_sets):
         for node in range(first_leaf - 1, -1, -1):
             left = k * nodes + 2 * node + 1
