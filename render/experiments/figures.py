@@ -28,6 +28,11 @@ from .verdicts import agrees, claim, compare
 #: Table 1's default time budget: a cell predicted (from the previous N) to take longer is
 #: skipped.
 TABLE1_BUDGET_S = 60.0
+#: Table 1: a cell whose first call takes less than this many seconds is timed as the best of
+#: TABLE1_REPEATS calls, so that a one-off (the first call's cache loads, a burst of load on a
+#: shared machine) does not stand for the code's speed.
+TABLE1_REPEAT_BELOW_S = 1.0
+TABLE1_REPEATS = 3
 #: Trials per figure: (default, --quick).
 TRIALS = {
     "fig3": (50, 4), "fig5": (20, 2), "fig6": (200, 10), "fig7": (100, 5), "fig12": (1, 1),
@@ -331,8 +336,10 @@ def table1_timing(rng: np.random.Generator, quick: bool, out: Path,
                   budget_s: float = TABLE1_BUDGET_S) -> dict:
     """Table 1 / Fig. 14: samples per second against N and dimension, M = 3N, tiled.
 
-    Two warm-up calls per dimension (numba compilation), then one timed call per cell; a cell
-    is skipped (and reported so) when the previous N's time predicts more than ``budget_s``.
+    Two warm-up calls per dimension (numba compilation), then one timed call per cell, the
+    best of :data:`TABLE1_REPEATS` calls on new inputs where the first takes less than
+    :data:`TABLE1_REPEAT_BELOW_S`; a cell is skipped (and reported so) when the previous N's
+    time predicts more than ``budget_s``.
     """
     sizes = (1_000, 10_000, 100_000) if quick else (1_000, 10_000, 100_000, 1_000_000)
     dims = (2, 3) if quick else (2, 3, 4, 5, 6, 7, 8)
@@ -348,10 +355,7 @@ def table1_timing(rng: np.random.Generator, quick: bool, out: Path,
             if previous is not None and previous * 10 * 1.3 > budget_s:
                 seconds[dim][n] = None
                 continue
-            x = rng.random((3 * n, dim))
-            t0 = time.perf_counter()
-            eliminate(x, n)
-            previous = seconds[dim][n] = time.perf_counter() - t0
+            previous = seconds[dim][n] = _timed_cell(rng, n, dim)
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.2))
     exponents = {}
@@ -366,12 +370,26 @@ def table1_timing(rng: np.random.Generator, quick: bool, out: Path,
     ax.set_xlabel("N (output samples), M = 3N")
     ax.set_ylabel("time (ms)")
     ax.legend(fontsize=8)
-    ax.set_title(f"Fig. 14: elimination time, {os.cpu_count()} cores, one call per point",
-                 fontsize=10)
+    ax.set_title(f"Fig. 14: elimination time, {os.cpu_count()} cores, "
+                 f"best of up to {TABLE1_REPEATS} calls per point", fontsize=10)
     table = {dim: {n: (None if t is None else n / t) for n, t in row.items()}
              for dim, row in seconds.items()}
     return {"seconds": seconds, "samples_per_second": table, "exponents": exponents,
             "budget_s": budget_s, "png": _save(fig, out / "fig14_timing.png")}
+
+
+def _timed_cell(rng: np.random.Generator, n: int, dim: int) -> float:
+    """Seconds of ``eliminate`` of ``3 n`` uniform samples to ``n`` in ``dim`` dimensions:
+    one call, or the best of :data:`TABLE1_REPEATS` on new inputs when the first is short."""
+    best = math.inf
+    for _ in range(TABLE1_REPEATS):
+        x = rng.random((3 * n, dim))
+        t0 = time.perf_counter()
+        eliminate(x, n)
+        best = min(best, time.perf_counter() - t0)
+        if best >= TABLE1_REPEAT_BELOW_S:
+            break
+    return best
 
 
 #: Table 1 of the paper (samples per second, one thread, Xeon X5690), for the notes.
@@ -380,6 +398,17 @@ PAPER_TABLE1 = {
     5: (11e3, 6.4e3, 4.4e3, 2.1e3), 6: (5.9e3, 2.7e3, 1.5e3, 640), 7: (3.8e3, 1.3e3, 560, 210),
     8: (3.3e3, 590, 230, 80),
 }
+
+
+def _thousands(rate: float) -> str:
+    """A rate in thousands with two significant digits below 10K (``0.45K``), else whole."""
+    return f"{rate / 1e3:.0f}K" if rate >= 1e4 else f"{rate / 1e3:.2g}K"
+
+
+def _paper_exponent(dim: int) -> float:
+    """The exponent of time against N fitted to the paper's Table 1 (N >= 10K, as ours)."""
+    ns = np.array([1e4, 1e5, 1e6])
+    return float(np.polyfit(np.log(ns), np.log(ns / np.array(PAPER_TABLE1[dim][1:])), 1)[0])
 
 
 #: Fig. 6 at M/N = 4 from the single-threaded C++ implementation of the paper:
@@ -549,7 +578,7 @@ def _notes(results: dict) -> str:
         cells = []
         for dim, row in t1["samples_per_second"].items():
             ours, paper = row[n], PAPER_TABLE1[int(dim)][col]
-            cells.append(("-" if ours is None else f"{ours / 1e3:.0f}K") + f" / {paper / 1e3:g}K")
+            cells.append(("-" if ours is None else _thousands(ours)) + f" / {paper / 1e3:g}K")
             if ours is not None and ours < paper:
                 slower.append(f"{dim}D N = {int(n):,}")
         lines.append(f"| {int(n):,} | " + " | ".join(cells) + " |")
@@ -563,9 +592,13 @@ def _notes(results: dict) -> str:
                       "10K and 1M samples; it is in "
                       + (", ".join(f"{d}D" for d in near) or "no dimension")
                       + (", not in " + ", ".join(f"{d}D" for d in steep) if steep else ""))
-              + (" Where it is steeper, cells no smaller than d_max leave only a few cells per "
-                 "axis (or none: then a sweep along one axis), so each sample's search visits "
-                 "a large share of the set, unlike the paper's kd-tree." if steep else "")
+              + (" Where it is steeper, d_max is a large share of the unit period at these N "
+                 "(0.43 in 7D and 0.53 in 8D at N = 10K), so a sample's search box spans most "
+                 "of every axis and the k-d tree prunes few leaves: the neighbour search does "
+                 "close to N^2 work until d_max is small against the period. The paper's own "
+                 "rates fall as steeply there (exponents "
+                 + ", ".join(f"{d}D {_paper_exponent(d):.2f}" for d in steep) + ")."
+                 if steep else "")
               + " Against the paper's single thread, this machine's data-parallel path is "
               + (("slower at " + ", ".join(slower) + ".") if slower
                  else "faster everywhere."), ""]

@@ -2,6 +2,8 @@
 
 import json
 
+import numpy as np
+
 import pytest
 
 from render.experiments import figures
@@ -66,3 +68,33 @@ def test_only_rejects_bad_requests(tmp_path):
         figures.run(tmp_path, quick=True, only=["fig10"])
     with pytest.raises(ValueError, match="budget_s must be positive"):
         figures.run(tmp_path, quick=True, budget_s=0.0)
+
+
+class _Clock:
+    """A stand-in for ``time`` whose ``perf_counter`` returns the given readings in turn."""
+
+    def __init__(self, readings):
+        self.readings = iter(readings)
+
+    def perf_counter(self):
+        return next(self.readings)
+
+
+@pytest.mark.parametrize("readings, best, calls", [
+    ([0.0, 0.5, 1.0, 1.2, 2.0, 2.3], 0.2, 3),  # short: the best of three calls
+    ([0.0, 1.5], 1.5, 1),                        # long: one call, no repeats
+    ([0.0, 0.5, 1.0, 2.5, 3.0, 4.5], 0.5, 3),    # the first call decides, a slow repeat not
+])
+def test_table1_cells_take_the_best_of_short_calls(monkeypatch, readings, best, calls):
+    inputs = []
+    monkeypatch.setattr(figures, "eliminate", lambda x, n: inputs.append((x.copy(), n)))
+    monkeypatch.setattr(figures, "time", _Clock(readings))
+    rng = np.random.default_rng(0)
+    assert figures._timed_cell(rng, 10, 3) == pytest.approx(best)
+    assert len(inputs) == calls
+    assert all(x.shape == (30, 3) and n == 10 for x, n in inputs)
+    assert len({x.tobytes() for x, _ in inputs}) == calls  # new inputs every call
+
+
+def test_table1_rates_keep_two_digits_below_ten_thousand():
+    assert [figures._thousands(r) for r in (450, 5_900, 28_000)] == ["0.45K", "5.9K", "28K"]
