@@ -34,6 +34,7 @@ import sampler  # LLVM setup before mitsuba
 from sampler.mitsuba import sets
 import drjit as dr
 import mitsuba as mi
+from render_options import add_render_options, apply_render_options  # noqa: E402
 
 PREFIXES = (4, 8, 16, 32, 64)
 
@@ -190,20 +191,11 @@ def per_pixel_rho(pixels: int = 256) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--res", type=int, default=512)
-    parser.add_argument("--spp", type=int, default=64)
-    parser.add_argument("--repeats", type=int, default=7)
-    parser.add_argument("--variant", default="llvm_ad_rgb")
-    parser.add_argument("--threads", type=int, default=0,
-                        help="Dr.Jit LLVM worker threads (0: all cores); 1 is steadier on a "
-                             "shared machine")
+    add_render_options(parser)
     parser.add_argument("--quality", action="store_true",
                         help="also print the M/N table and the per-pixel prefix rho")
     args = parser.parse_args(argv)
-    mi.set_variant(args.variant)
-    if args.threads:
-        dr.set_thread_count(args.threads)
-    sampler.register()
+    apply_render_options(args)
     result = {"variant": args.variant, "threads": args.threads or os.cpu_count(),
               "render": render_ratio(args.res, args.spp, args.repeats),
               "draws_only_s": draw_cost(args.res * args.res * args.spp),

@@ -25,6 +25,7 @@ import sampler  # LLVM setup before mitsuba
 from render.experiments import scenes
 import drjit as dr  # noqa: E402
 import mitsuba as mi  # noqa: E402
+from render_options import add_render_options, apply_render_options  # noqa: E402
 
 SAMPLERS = ("independent", "sobol", "pmj02", "elimination")
 TARGET = 1.10
@@ -80,20 +81,12 @@ def draw_cost(names: list[str], lanes: int, repeats: int) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--res", type=int, default=512)
-    parser.add_argument("--spp", type=int, default=64)
-    parser.add_argument("--repeats", type=int, default=7)
-    parser.add_argument("--variant", default="llvm_ad_rgb")
-    parser.add_argument("--threads", type=int, default=0,
-                        help="Dr.Jit LLVM worker threads (0: all cores)")
+    add_render_options(parser)
     parser.add_argument("--samplers", default=",".join(SAMPLERS),
                         help="comma-separated plugin names (independent is always included)")
     args = parser.parse_args(argv)
     names = ["independent"] + [n for n in args.samplers.split(",") if n and n != "independent"]
-    mi.set_variant(args.variant)
-    if args.threads:
-        dr.set_thread_count(args.threads)
-    sampler.register()
+    apply_render_options(args)
     result = measure(names, args.res, args.spp, args.repeats)
     draws = draw_cost(names, args.res * args.res * args.spp, args.repeats)
     print(f"mi.render dof {args.res}x{args.res}, {args.spp} spp, direct ({args.variant}, "

@@ -171,7 +171,13 @@ def check_neighbouring_pixels_uncorrelated(name: str, width: int = 48,
     (catches a per-dimension scramble that does not depend on the pixel: every pixel would
     draw the same sequence)."""
     (a,) = render_draws(make(name, sample_count), width * width, "2", seed=2)
-    grid = a.reshape(width, width, sample_count, 2)
+    assert_neighbours_uncorrelated(a.reshape(width, width, sample_count, 2))
+
+
+def assert_neighbours_uncorrelated(grid: np.ndarray) -> None:
+    """``grid``: 2D draws of a square of pixels, shape ``(width, width, samples, 2)``; each
+    coordinate and an 8-sample estimate of a discontinuous integrand are uncorrelated between
+    horizontal and vertical neighbours within 5 sigma."""
     for first, second in ((grid[:, :-1], grid[:, 1:]), (grid[:-1], grid[1:])):
         for axis in (0, 1):
             r = np.corrcoef(first[..., axis].ravel(), second[..., axis].ravel())[0, 1]

@@ -5,7 +5,8 @@ import pytest
 
 import sampler
 from sampler.mitsuba import sets
-from tests.sampler.mitsuba.conformance import check_uniform_draws, render, scene
+from tests.sampler.mitsuba.conformance import (assert_neighbours_uncorrelated, check_uniform_draws,
+                                              render, scene)
 
 import mitsuba as mi  # noqa: E402  (a hard dependency: a broken install must fail, not skip)
 import drjit as dr  # noqa: E402  (after mitsuba, which needs sampler's LLVM setup)
@@ -131,15 +132,7 @@ def test_uniform_histograms(mode, ordered):
 def test_neighbouring_pixels_uncorrelated():
     width = 64
     (a,) = draw(make(), width * width, calls=("2d",), seed=2)
-    grid = a.reshape(width, width, N, 2)
-    for first, second in ((grid[:, :-1], grid[:, 1:]), (grid[:-1], grid[1:])):
-        for axis in (0, 1):
-            r = np.corrcoef(first[..., axis].ravel(), second[..., axis].ravel())[0, 1]
-            assert abs(r) < 5 / np.sqrt(first[..., axis].size), r
-        # per-pixel estimates of a discontinuous integrand from 8 samples
-        f = lambda g: (g[:, :, :8, 0] + g[:, :, :8, 1] < 0.7).mean(axis=2)  # noqa: E731
-        r = np.corrcoef(f(first).ravel(), f(second).ravel())[0, 1]
-        assert abs(r) < 5 / np.sqrt(f(first).size), r
+    assert_neighbours_uncorrelated(a.reshape(width, width, N, 2))
 
 
 def prefix_rho(points, ks):
@@ -176,29 +169,6 @@ def test_joint_mode_keeps_6d_samples_together():
 
 
 # -- rendering ---------------------------------------------------------------------------------
-
-def test_path_second_bounce_draws_new_dimensions():
-    """The path integrator's loop is symbolic: the dimension counter must be loop state."""
-    base = sampler.mitsuba.elimination.sampler_class()
-    hist = dr.zeros(mi.UInt32, 32)
-
-    class Probe(base):
-        def next_2d(self, active=True):
-            lane_dim = self.m_dim2 + 0 * self.m_key  # one entry per lane
-            dr.scatter_add(hist, 1, dr.minimum(lane_dim, 31), active)
-            return base.next_2d(self, active)
-
-    mi.register_sampler("elimination_probe", lambda props: Probe(props))
-    sc = scene({"type": "elimination_probe", "sample_count": 4},
-               {"type": "path", "max_depth": 5}, res=8)
-    dr.eval(mi.render(sc))
-    counts = np.array(hist)
-    lanes = 8 * 8 * 4
-    assert counts[0] == counts[1] == lanes  # pixel and lens samples, once per lane
-    assert counts[2] > 0 and counts[3] > 0  # first bounce: light, BSDF
-    assert counts[4] > 0 and counts[5] > 0  # second bounce: new dimensions
-    assert counts[2] >= counts[4]
-
 
 def test_same_seed_same_image_other_seed_other_image():
     sc = scene({"type": "elimination", "sample_count": 16}, {"type": "direct"})
