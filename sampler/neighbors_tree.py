@@ -217,6 +217,7 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
     bound2 = np.empty(1 << depth)
     near = np.empty(1 << depth, np.int64)
     stack = np.empty(depth + 2, np.int64)
+    stack_level = np.empty(depth + 2, np.int64)
     acc = np.empty(LEAF_SIZE)
     cand = np.empty(LEAF_SIZE, np.int64)
     cand_d2 = np.empty(LEAF_SIZE)
@@ -224,12 +225,20 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
         k = t >> level
         base = k * nodes
         query = base + (1 << level) - 1 + (t - (k << level))
+        # Leaves from the query node's first on: node j of level l holds the leaves from
+        # j 2**(depth - l) to (j + 1) 2**(depth - l) - 1.
+        first = (t - (k << level)) << group
         found = 0
         stack[0] = 0
+        stack_level[0] = 0
         top = 1
         while top > 0:
             top -= 1
             node = stack[top]
+            node_level = stack_level[top]
+            below = depth - node_level
+            if (node + 2 - (1 << node_level)) << below <= first:
+                continue
             if not _bound(query, base + node, lo, hi, lo, hi, extent, tiling, d2_max):
                 continue
             if node >= first_leaf:
@@ -241,6 +250,8 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
             else:
                 stack[top] = 2 * node + 2
                 stack[top + 1] = 2 * node + 1
+                stack_level[top] = node_level + 1
+                stack_level[top + 1] = node_level + 1
                 top += 2
         sc = scale[k]
         for p in range(_start(t, level, set_size), _end(t, level, set_size)):
@@ -253,11 +264,12 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
                     if tiling:
                         gap = min(gap, span - max(box_hi[ax, c] - xp, xp - box_lo[ax, c]))
                     bound2[c] += gap * gap
+            own = (p - k * set_size) // LEAF_SIZE  # p's block: only q > p from it on
             n_near = 0
             for c in range(found):
                 near[n_near] = leaves[c]
-                n_near += bound2[c] <= d2_max
-            first = pos
+                n_near += (bound2[c] <= d2_max) & (leaves[c] >= own)
+            row = pos
             for h in range(n_near):
                 q0 = k * set_size + near[h] * LEAF_SIZE
                 slot = (k * blocks + near[h]) * LEAF_SIZE
@@ -273,7 +285,7 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
                 for i in range(LEAF_SIZE):
                     cand[hits] = q0 + i
                     cand_d2[hits] = acc[i]
-                    hits += (acc[i] <= d2_max) & (q0 + i != p)
+                    hits += (acc[i] <= d2_max) & (q0 + i > p)
                 if pos + hits <= limit:
                     for i in range(hits):
                         nbr[pos + i] = cand[i]
@@ -283,7 +295,7 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
                         else:
                             dist[pos + i] = math.sqrt(cand_d2[i])
                 pos += hits
-            counts[p] = pos - first
+            counts[p] = pos - row
     return pos
 
 
@@ -451,6 +463,41 @@ def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha
                    extent, tiling, d2_max, default, d_max, d_min, alpha, scale, counts, nbr,
                    quantized, dist)
     at = final[chunks]
+    half_ptr = np.zeros(n + 1, np.int64)
+    half_ptr[1:] = np.cumsum(counts)
+    if default:
+        indptr, nbr, quantized = mirror_pairs(half_ptr, nbr[:at], quantized[:at])
+    else:
+        indptr, nbr, dist = mirror_pairs(half_ptr, nbr[:at], dist[:at])
+    return perm, indptr, nbr, quantized, dist
+
+
+@njit(cache=True)
+def mirror_pairs(half_ptr, half_nbr, half_w):
+    """The CSR graph ``(indptr, nbr, w)`` of every ordered pair from each pair once: row p
+    of ``half_ptr``/``half_nbr`` holds the q > p of its pairs (p, q), ``half_w`` their
+    symmetric values (weights or distances, any dtype). Row r of the result lists the p < r
+    of the pairs (p, r) in increasing p, then its own q in their order: the rows are sorted
+    where the half rows are."""
+    n = half_ptr.shape[0] - 1
     indptr = np.zeros(n + 1, np.int64)
-    indptr[1:] = np.cumsum(counts)
-    return perm, indptr, nbr[:at], quantized[:at if default else 0], dist[:0 if default else at]
+    for t in range(half_ptr[n]):
+        indptr[half_nbr[t] + 1] += 1
+    for p in range(n):
+        indptr[p + 1] += indptr[p] + half_ptr[p + 1] - half_ptr[p]
+    nbr = np.empty(indptr[n], np.int32)
+    w = np.empty(indptr[n], half_w.dtype)
+    fill = indptr[:-1].copy()
+    for p in range(n):
+        at = fill[p]  # in a local: the stores below could alias fill[p]
+        for t in range(half_ptr[p], half_ptr[p + 1]):
+            j = half_nbr[t]
+            v = half_w[t]
+            nbr[at] = j
+            w[at] = v
+            at += 1
+            back = fill[j]
+            nbr[back] = p
+            w[back] = v
+            fill[j] = back + 1
+    return indptr, nbr, w
