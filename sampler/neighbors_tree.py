@@ -299,6 +299,27 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
     return pos
 
 
+@njit(cache=True)
+def _spread_order(tasks):
+    """0..tasks-1 in bit-reversed (van der Corput) order: every run of consecutive entries
+    holds tasks from the whole range. prange gives each thread one run of iterations, and
+    pairs tested from their lower row leave later tasks less work (untiled 6D: the first
+    half of the rows holds 55% of the pairs)."""
+    bits = 0
+    while (1 << bits) < tasks:
+        bits += 1
+    order = np.empty(tasks, np.int64)
+    at = 0
+    for k in range(1 << bits):
+        r = 0
+        for b in range(bits):
+            r |= ((k >> b) & 1) << (bits - 1 - b)
+        if r < tasks:
+            order[at] = r
+            at += 1
+    return order
+
+
 @njit(cache=True, parallel=True)
 def _tree_chunks(q0, q1, start, limit, used, xt, xb, lo, hi, set_size, depth, extent,
                  tiling, d2_max, default, d_max, d_min, alpha, scale, counts, nbr, quantized,
@@ -306,7 +327,9 @@ def _tree_chunks(q0, q1, start, limit, used, xt, xb, lo, hi, set_size, depth, ex
     """:func:`_tree_rows` of query nodes q0[c]..q1[c]-1 for every task c, in parallel, task
     c storing from start[c] on below limit[c]; used[c] = its number of pairs (more than
     fits: those past the first row that did not fit are not stored)."""
-    for c in prange(q0.shape[0]):
+    order = _spread_order(q0.shape[0])
+    for i in prange(q0.shape[0]):
+        c = order[i]
         used[c] = _tree_rows(q0[c], q1[c], xt, xb, lo, hi, set_size, depth, extent, tiling,
                              d2_max, default, d_max, d_min, alpha, scale, counts, nbr,
                              quantized, dist, start[c], limit[c]) - start[c]
