@@ -6,6 +6,10 @@ tie or across the wrap), a wrong minimum-image bound (tiled pairs across the fac
 last, short block of a set or an empty leaf mishandled (tiny and odd set sizes), pairs across
 sets, lost or doubled pairs where a chunk's region overflows (clusters: degrees far above the
 probed ones), a wrong quantized weight, and the serial path (``set_graph``) differing.
+Each pair is tested once and written into both rows: every row must list its neighbours in
+increasing row order (the order of the tree's leaves, which the rounds and their outputs were
+pinned with), which catches a mirror that writes a row's own pairs before those from lower
+rows.
 """
 
 import numpy as np
@@ -13,6 +17,7 @@ import pytest
 
 from sampler import r_max
 from sampler.neighbors import neighbor_graph, set_graph, squared_threshold
+from sampler.neighbors_tree import _spread_order
 from sampler.reference import candidate_pairs
 from sampler.weights import default_weight_scalar, quantization_scale
 
@@ -45,12 +50,19 @@ def _edges(perm, indptr, nbr, values):
     return i[order], j[order], values[order]
 
 
+def _assert_rows_ascending(indptr, nbr):
+    rows = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+    same_row = rows[1:] == rows[:-1]
+    assert np.all(np.diff(nbr.astype(np.int64))[same_row] > 0)
+
+
 def _check(x, set_size, tiling, d_max):
     lo, extent = _box(x, tiling)
     want_i, want_j, want_d = _expected(x, set_size, lo, extent, tiling, d_max)
     perm, indptr, nbr, _, dist = neighbor_graph(x, set_size, lo, extent, tiling, d_max,
                                                 default=False)
     assert np.array_equal(np.sort(perm), np.arange(len(x)))
+    _assert_rows_ascending(indptr, nbr)
     i, j, d = _edges(perm, indptr, nbr, dist)
     np.testing.assert_array_equal(i, want_i)
     np.testing.assert_array_equal(j, want_j)
@@ -60,6 +72,7 @@ def _check(x, set_size, tiling, d_max):
     perm, indptr, nbr, quantized, _ = neighbor_graph(
         x, set_size, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
         scale=np.full(n_sets, scale))
+    _assert_rows_ascending(indptr, nbr)
     i, j, q = _edges(perm, indptr, nbr, quantized)
     np.testing.assert_array_equal(i, want_i)
     np.testing.assert_array_equal(j, want_j)
@@ -69,6 +82,7 @@ def _check(x, set_size, tiling, d_max):
         perm, indptr, nbr, quantized = set_graph(x, extent, tiling, d_max,
                                                  squared_threshold(d_max), d_min, alpha, scale,
                                                  lo)
+        _assert_rows_ascending(indptr, nbr)
         i, j, q = _edges(perm, indptr, nbr, quantized)
         np.testing.assert_array_equal(i, want_i)
         np.testing.assert_array_equal(q, np.array(want_q, np.int32))
@@ -123,3 +137,16 @@ def test_block_whose_only_hit_is_a_tie():
     far[0, 0] = t
     x = np.concatenate([near, far])
     assert _check(x, len(x), False, d_max) > 0
+
+
+@pytest.mark.parametrize("tasks", [1, 2, 3, 7, 64, 94, 128, 1000])
+def test_spread_order_spans_the_tasks(tasks):
+    """The parallel tasks' order is a permutation (a lost or doubled task loses or doubles
+    rows), and each half of it holds tasks from both halves of the rows (a thread given the
+    first half of the rows would get most of the pairs)."""
+    order = _spread_order(tasks)
+    np.testing.assert_array_equal(np.sort(order), np.arange(tasks))
+    if tasks >= 4:
+        for half in (order[:tasks // 2], order[tasks // 2:]):
+            low = np.count_nonzero(half < tasks // 2)
+            assert abs(low - len(half) / 2) <= 1
