@@ -13,6 +13,11 @@ query node (:data:`GROUP_LEVELS` above the leaves) are those whose box lies with
 its box (one walk of the tree per query node); each of its samples bounds its distance to all
 of their boxes at once (a loop that vectorizes) and tests the samples of the leaves within
 ``d_max``, a whole block at a time (coordinates padded with infinity, a loop of fixed length).
+Each pair is tested once, from its lower row: a query node walks only the leaves from its
+first on, a sample tests only the samples after it, and every hit is written into both rows
+(:func:`mirror_pairs`). Distances are symmetric to the bit (``fl(a - b) = -fl(b - a)``), and
+so are the default weights; every row lists its neighbours in increasing row order, as when
+each row tested all its candidates.
 
 Bounds are exact, without margins: with ``x`` in ``[lo, hi]`` and ``y`` in ``[lo', hi']``,
 ``fl(y - x) >= fl(lo' - hi)`` (rounding is monotone), so every per-axis gap, its square and
@@ -35,7 +40,7 @@ from .weights import quantized_default_weight
 LEAF_SIZE = 16
 #: Levels above the leaves of the query nodes, whose samples share one walk of the tree.
 GROUP_LEVELS = 1
-# Every this many query nodes of a chunk, one counts its degrees; regions get this slack.
+# Every this many query nodes of a chunk, one counts its pairs; regions get this slack.
 _PROBE_STRIDE = 16
 _PROBE_SLACK = 1.15
 
@@ -197,14 +202,15 @@ def build_trees(x, set_size, depth):
 def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, default, d_max,
                d_min, alpha, scale, counts, nbr, quantized, dist, pos, limit):
     """Rows of the samples of query nodes g0..g1-1 (node t: node t mod 2**level of level
-    depth - GROUP_LEVELS of set t // 2**level's tree), in leaf order: every q within d_max.
+    depth - GROUP_LEVELS of set t // 2**level's tree), in leaf order: every q > p within
+    d_max (the half of the pairs that :func:`mirror_pairs` completes), in increasing q.
 
     xt (D, n): the coordinates in leaf order, transposed; xb (D, K B LEAF_SIZE): the same, set
     k's block c from (k B + c) LEAF_SIZE on, padded with infinity (never within d_max). A hit's
     squared distance is summed in axis order (the same floats as everywhere). counts[p] gets
-    p's degree; hits are stored from ``pos`` on while they fit below ``limit`` (a block's hits
-    all or none, and none after the first that does not fit). Returns ``pos`` plus the number
-    of hits (stored or not)."""
+    p's number of such q; hits are stored from ``pos`` on while they fit below ``limit`` (a
+    block's hits all or none, and none after the first that does not fit). Returns ``pos``
+    plus the number of hits (stored or not)."""
     group = min(GROUP_LEVELS, depth)
     level = depth - group
     nodes = (1 << (depth + 1)) - 1
@@ -352,8 +358,8 @@ def _move(nbr, quantized, dist, default, src, dst, m):
 @njit(cache=True)
 def _probe_rate(q0, q1, stride, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max,
                 default, d_max, d_min, alpha, scale, counts):
-    """The mean degree of the samples of every ``stride``-th query node of q0..q1-1 (counted,
-    not stored)."""
+    """The mean number of pairs (each once, from its lower row) of the samples of every
+    ``stride``-th query node of q0..q1-1 (counted, not stored)."""
     level = depth - min(GROUP_LEVELS, depth)
     empty_i = np.empty(0, np.int32)
     empty_f = np.empty(0, np.float64)
@@ -401,9 +407,10 @@ def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha
     """``(perm, indptr, nbr, quantized, dist)`` as from
     :func:`sampler.neighbors.neighbor_graph`, by the k-d trees: rows in leaf order, in one
     pass over chunks of query nodes (``chunks`` > 0: in parallel, else one serial chunk),
-    each storing into a region sized from the degrees of every :data:`_PROBE_STRIDE`-th of its
+    each storing into a region sized from the pair counts of every :data:`_PROBE_STRIDE`-th of its
     own query nodes; then every chunk moves in place to its final offset, and the chunks that
-    overflowed run again from their first query node not stored."""
+    overflowed run again from their first query node not stored. That graph holds each pair
+    once, in the row of its lower end; :func:`mirror_pairs` writes it into both rows."""
     n = x.shape[0]
     depth = tree_depth(set_size)
     level = depth - min(GROUP_LEVELS, depth)
