@@ -332,7 +332,8 @@ def _tree_chunks(q0, q1, start, limit, used, xt, xb, lo, hi, set_size, depth, ex
                  dist):
     """:func:`_tree_rows` of query nodes q0[c]..q1[c]-1 for every task c, in parallel, task
     c storing from start[c] on below limit[c]; used[c] = its number of pairs (more than
-    fits: those past the first row that did not fit are not stored)."""
+    fits: those past the first row that did not fit are not stored). The tasks run in
+    :func:`_spread_order` (each stores into its own region: the result is the same)."""
     order = _spread_order(q0.shape[0])
     for i in prange(q0.shape[0]):
         c = order[i]
