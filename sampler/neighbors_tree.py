@@ -13,6 +13,11 @@ query node (:data:`GROUP_LEVELS` above the leaves) are those whose box lies with
 its box (one walk of the tree per query node); each of its samples bounds its distance to all
 of their boxes at once (a loop that vectorizes) and tests the samples of the leaves within
 ``d_max``, a whole block at a time (coordinates padded with infinity, a loop of fixed length).
+Each pair is tested once, from its lower row: a query node walks only the leaves from its
+first on, a sample tests only the samples after it, and every hit is written into both rows
+(:func:`mirror_pairs`). Distances are symmetric to the bit (``fl(a - b) = -fl(b - a)``), and
+so are the default weights; every row lists its neighbours in increasing row order, as when
+each row tested all its candidates.
 
 Bounds are exact, without margins: with ``x`` in ``[lo, hi]`` and ``y`` in ``[lo', hi']``,
 ``fl(y - x) >= fl(lo' - hi)`` (rounding is monotone), so every per-axis gap, its square and
@@ -35,7 +40,7 @@ from .weights import quantized_default_weight
 LEAF_SIZE = 16
 #: Levels above the leaves of the query nodes, whose samples share one walk of the tree.
 GROUP_LEVELS = 1
-# Every this many query nodes of a chunk, one counts its degrees; regions get this slack.
+# Every this many query nodes of a chunk, one counts its pairs; regions get this slack.
 _PROBE_STRIDE = 16
 _PROBE_SLACK = 1.15
 
@@ -197,14 +202,15 @@ def build_trees(x, set_size, depth):
 def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, default, d_max,
                d_min, alpha, scale, counts, nbr, quantized, dist, pos, limit):
     """Rows of the samples of query nodes g0..g1-1 (node t: node t mod 2**level of level
-    depth - GROUP_LEVELS of set t // 2**level's tree), in leaf order: every q within d_max.
+    depth - GROUP_LEVELS of set t // 2**level's tree), in leaf order: every q > p within
+    d_max (the half of the pairs that :func:`mirror_pairs` completes), in increasing q.
 
     xt (D, n): the coordinates in leaf order, transposed; xb (D, K B LEAF_SIZE): the same, set
     k's block c from (k B + c) LEAF_SIZE on, padded with infinity (never within d_max). A hit's
     squared distance is summed in axis order (the same floats as everywhere). counts[p] gets
-    p's degree; hits are stored from ``pos`` on while they fit below ``limit`` (a block's hits
-    all or none, and none after the first that does not fit). Returns ``pos`` plus the number
-    of hits (stored or not)."""
+    p's number of such q; hits are stored from ``pos`` on while they fit below ``limit`` (a
+    block's hits all or none, and none after the first that does not fit). Returns ``pos``
+    plus the number of hits (stored or not)."""
     group = min(GROUP_LEVELS, depth)
     level = depth - group
     nodes = (1 << (depth + 1)) - 1
@@ -217,6 +223,7 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
     bound2 = np.empty(1 << depth)
     near = np.empty(1 << depth, np.int64)
     stack = np.empty(depth + 2, np.int64)
+    stack_level = np.empty(depth + 2, np.int64)
     acc = np.empty(LEAF_SIZE)
     cand = np.empty(LEAF_SIZE, np.int64)
     cand_d2 = np.empty(LEAF_SIZE)
@@ -224,12 +231,20 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
         k = t >> level
         base = k * nodes
         query = base + (1 << level) - 1 + (t - (k << level))
+        # Leaves from the query node's first on: node j of level l holds the leaves from
+        # j 2**(depth - l) to (j + 1) 2**(depth - l) - 1.
+        first = (t - (k << level)) << group
         found = 0
         stack[0] = 0
+        stack_level[0] = 0
         top = 1
         while top > 0:
             top -= 1
             node = stack[top]
+            node_level = stack_level[top]
+            below = depth - node_level
+            if (node + 2 - (1 << node_level)) << below <= first:
+                continue
             if not _bound(query, base + node, lo, hi, lo, hi, extent, tiling, d2_max):
                 continue
             if node >= first_leaf:
@@ -241,6 +256,8 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
             else:
                 stack[top] = 2 * node + 2
                 stack[top + 1] = 2 * node + 1
+                stack_level[top] = node_level + 1
+                stack_level[top + 1] = node_level + 1
                 top += 2
         sc = scale[k]
         for p in range(_start(t, level, set_size), _end(t, level, set_size)):
@@ -253,11 +270,12 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
                     if tiling:
                         gap = min(gap, span - max(box_hi[ax, c] - xp, xp - box_lo[ax, c]))
                     bound2[c] += gap * gap
+            own = (p - k * set_size) // LEAF_SIZE  # p's block: only q > p from it on
             n_near = 0
             for c in range(found):
                 near[n_near] = leaves[c]
-                n_near += bound2[c] <= d2_max
-            first = pos
+                n_near += (bound2[c] <= d2_max) & (leaves[c] >= own)
+            row = pos
             for h in range(n_near):
                 q0 = k * set_size + near[h] * LEAF_SIZE
                 slot = (k * blocks + near[h]) * LEAF_SIZE
@@ -273,7 +291,7 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
                 for i in range(LEAF_SIZE):
                     cand[hits] = q0 + i
                     cand_d2[hits] = acc[i]
-                    hits += (acc[i] <= d2_max) & (q0 + i != p)
+                    hits += (acc[i] <= d2_max) & (q0 + i > p)
                 if pos + hits <= limit:
                     for i in range(hits):
                         nbr[pos + i] = cand[i]
@@ -283,8 +301,29 @@ def _tree_rows(g0, g1, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max, 
                         else:
                             dist[pos + i] = math.sqrt(cand_d2[i])
                 pos += hits
-            counts[p] = pos - first
+            counts[p] = pos - row
     return pos
+
+
+@njit(cache=True)
+def _spread_order(tasks):
+    """0..tasks-1 in bit-reversed (van der Corput) order: every run of consecutive entries
+    holds tasks from the whole range. prange gives each thread one run of iterations, and
+    pairs tested from their lower row leave later tasks less work (untiled 6D: the first
+    half of the rows holds 55% of the pairs)."""
+    bits = 0
+    while (1 << bits) < tasks:
+        bits += 1
+    order = np.empty(tasks, np.int64)
+    at = 0
+    for k in range(1 << bits):
+        r = 0
+        for b in range(bits):
+            r |= ((k >> b) & 1) << (bits - 1 - b)
+        if r < tasks:
+            order[at] = r
+            at += 1
+    return order
 
 
 @njit(cache=True, parallel=True)
@@ -293,8 +332,11 @@ def _tree_chunks(q0, q1, start, limit, used, xt, xb, lo, hi, set_size, depth, ex
                  dist):
     """:func:`_tree_rows` of query nodes q0[c]..q1[c]-1 for every task c, in parallel, task
     c storing from start[c] on below limit[c]; used[c] = its number of pairs (more than
-    fits: those past the first row that did not fit are not stored)."""
-    for c in prange(q0.shape[0]):
+    fits: those past the first row that did not fit are not stored). The tasks run in
+    :func:`_spread_order` (each stores into its own region: the result is the same)."""
+    order = _spread_order(q0.shape[0])
+    for i in prange(q0.shape[0]):
+        c = order[i]
         used[c] = _tree_rows(q0[c], q1[c], xt, xb, lo, hi, set_size, depth, extent, tiling,
                              d2_max, default, d_max, d_min, alpha, scale, counts, nbr,
                              quantized, dist, start[c], limit[c]) - start[c]
@@ -317,8 +359,8 @@ def _move(nbr, quantized, dist, default, src, dst, m):
 @njit(cache=True)
 def _probe_rate(q0, q1, stride, xt, xb, lo, hi, set_size, depth, extent, tiling, d2_max,
                 default, d_max, d_min, alpha, scale, counts):
-    """The mean degree of the samples of every ``stride``-th query node of q0..q1-1 (counted,
-    not stored)."""
+    """The mean number of pairs (each once, from its lower row) of the samples of every
+    ``stride``-th query node of q0..q1-1 (counted, not stored)."""
     level = depth - min(GROUP_LEVELS, depth)
     empty_i = np.empty(0, np.int32)
     empty_f = np.empty(0, np.float64)
@@ -366,9 +408,10 @@ def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha
     """``(perm, indptr, nbr, quantized, dist)`` as from
     :func:`sampler.neighbors.neighbor_graph`, by the k-d trees: rows in leaf order, in one
     pass over chunks of query nodes (``chunks`` > 0: in parallel, else one serial chunk),
-    each storing into a region sized from the degrees of every :data:`_PROBE_STRIDE`-th of its
+    each storing into a region sized from the pair counts of every :data:`_PROBE_STRIDE`-th of its
     own query nodes; then every chunk moves in place to its final offset, and the chunks that
-    overflowed run again from their first query node not stored."""
+    overflowed run again from their first query node not stored. That graph holds each pair
+    once, in the row of its lower end; :func:`mirror_pairs` writes it into both rows."""
     n = x.shape[0]
     depth = tree_depth(set_size)
     level = depth - min(GROUP_LEVELS, depth)
@@ -451,6 +494,41 @@ def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha
                    extent, tiling, d2_max, default, d_max, d_min, alpha, scale, counts, nbr,
                    quantized, dist)
     at = final[chunks]
+    half_ptr = np.zeros(n + 1, np.int64)
+    half_ptr[1:] = np.cumsum(counts)
+    if default:
+        indptr, nbr, quantized = mirror_pairs(half_ptr, nbr[:at], quantized[:at])
+    else:
+        indptr, nbr, dist = mirror_pairs(half_ptr, nbr[:at], dist[:at])
+    return perm, indptr, nbr, quantized, dist
+
+
+@njit(cache=True)
+def mirror_pairs(half_ptr, half_nbr, half_w):
+    """The CSR graph ``(indptr, nbr, w)`` of every ordered pair from each pair once: row p
+    of ``half_ptr``/``half_nbr`` holds the q > p of its pairs (p, q), ``half_w`` their
+    symmetric values (weights or distances, any dtype). Row r of the result lists the p < r
+    of the pairs (p, r) in increasing p, then its own q in their order: the rows are sorted
+    where the half rows are."""
+    n = half_ptr.shape[0] - 1
     indptr = np.zeros(n + 1, np.int64)
-    indptr[1:] = np.cumsum(counts)
-    return perm, indptr, nbr[:at], quantized[:at if default else 0], dist[:0 if default else at]
+    for t in range(half_ptr[n]):
+        indptr[half_nbr[t] + 1] += 1
+    for p in range(n):
+        indptr[p + 1] += indptr[p] + half_ptr[p + 1] - half_ptr[p]
+    nbr = np.empty(indptr[n], np.int32)
+    w = np.empty(indptr[n], half_w.dtype)
+    fill = indptr[:-1].copy()
+    for p in range(n):
+        at = fill[p]  # in a local: the stores below could alias fill[p]
+        for t in range(half_ptr[p], half_ptr[p + 1]):
+            j = half_nbr[t]
+            v = half_w[t]
+            nbr[at] = j
+            w[at] = v
+            at += 1
+            back = fill[j]
+            nbr[back] = p
+            w[back] = v
+            fill[j] = back + 1
+    return indptr, nbr, w
