@@ -33,7 +33,7 @@ import functools
 import numpy as np
 
 from . import arguments, checks, reference
-from .neighbors import (compact_graph, max_degree, neighbor_graph, parallel_chunks,
+from .neighbors import (compact_graph, max_degree, neighbor_graph, parallel_chunks, sort_chunks,
                         squared_threshold)
 from .rounds_numba import (FLOOR_SHARE, compact_rounds, eliminate_sets, initial_keys, key_bits,
                            keys_fit, removal_order, rounds, set_schedule)
@@ -261,7 +261,7 @@ def _compact_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent)
                    alpha, float(quantization_scale(1.0)), s, s - target, bits, parallel_chunks(),
                    FLOOR_SHARE)
     del indptr, nbr, xt
-    return removal_order(key, s, s - target, bits)
+    return removal_order(key, s, s - target, bits, sort_chunks())
 
 
 def _reverse_edges(indptr, nbr):

@@ -97,34 +97,102 @@ def _store(pos, q, d, nbr, quantized, dist, default, d_max, d_min, alpha, scale)
         dist[pos] = d
 
 
+@njit(cache=True, inline="always")
+def _cell_id(x, p, set_size, lo, width, ncell, axes, per_set):
+    """Sample p's cell: its set's first cell plus the row-major id of its grid cell."""
+    c = 0
+    for g in range(axes.shape[0]):
+        k = int((x[p, axes[g]] - lo[g]) / width[g])
+        k = min(max(k, 0), ncell[g] - 1)
+        c = c * ncell[g] + k
+    return (p // set_size) * per_set + c
+
+
+@njit(cache=True)
+def _count_cells(p0, p1, x, set_size, lo, width, ncell, axes, per_set, cell, count):
+    """cell[p] for p in p0..p1-1, each counted in ``count`` (one entry per cell)."""
+    for p in range(p0, p1):
+        c = _cell_id(x, p, set_size, lo, width, ncell, axes, per_set)
+        cell[p] = c
+        count[c] += 1
+
+
+@njit(cache=True)
+def stable_offsets(count):
+    """Counts -> the places of a stable counting sort, in place: ``count[t, v]`` (chunk t's
+    items of value v, chunks contiguous and in order) becomes the position of chunk t's first
+    item of value v, that is the number of items of lower values plus those of value v in
+    chunks before t. Returns the number of items."""
+    at = 0
+    for v in range(count.shape[1]):
+        for t in range(count.shape[0]):
+            c = count[t, v]
+            count[t, v] = at
+            at += c
+    return at
+
+
+@njit(cache=True)
+def _scatter_cells(p0, p1, cell, fill, order):
+    """order[fill[c]] = p for p in p0..p1-1 of cell c, ``fill`` advancing (stable)."""
+    for p in range(p0, p1):
+        c = cell[p]
+        order[fill[c]] = p
+        fill[c] += 1
+
+
+@njit(cache=True)
+def _cell_sizes(ncell, n, set_size):
+    """Cells per set and in all: ``(per_set, total)``."""
+    per_set = 1
+    for g in range(ncell.shape[0]):
+        per_set *= ncell[g]
+    return per_set, per_set * (n // set_size)
+
+
 @njit(cache=True)
 def _grid_sort(x, set_size, lo, width, ncell, axes):
     """Counting sort of the samples by (set, cell): cell start offsets, the sorted order and
-    each sorted sample's cell."""
+    each sorted sample's cell (serial; :func:`_grid_sort_parallel` for large sets)."""
     n = x.shape[0]
-    per_set = 1
-    for g in range(axes.shape[0]):
-        per_set *= ncell[g]
-    total = per_set * (n // set_size)
+    per_set, total = _cell_sizes(ncell, n, set_size)
     cell = np.empty(n, np.int64)
-    for p in range(n):
-        c = 0
-        for g in range(axes.shape[0]):
-            k = int((x[p, axes[g]] - lo[g]) / width[g])
-            k = min(max(k, 0), ncell[g] - 1)
-            c = c * ncell[g] + k
-        cell[p] = (p // set_size) * per_set + c
-    start = np.zeros(total + 1, np.int64)
-    for p in range(n):
-        start[cell[p] + 1] += 1
-    for c in range(total):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
+    count = np.zeros((1, total), np.int64)
+    _count_cells(0, n, x, set_size, lo, width, ncell, axes, per_set, cell, count[0])
+    start = np.empty(total + 1, np.int64)
+    start[total] = stable_offsets(count)
+    start[:total] = count[0]
     order = np.empty(n, np.int64)
-    for p in range(n):
-        order[fill[cell[p]]] = p
-        fill[cell[p]] += 1
+    _scatter_cells(0, n, cell, count[0], order)
     return start, order, cell[order]
+
+
+@njit(cache=True, parallel=True)
+def _grid_sort_parallel(x, set_size, lo, width, ncell, axes, index_like, chunks):
+    """:func:`_grid_sort` on the threads, the order and cells as ``index_like``'s dtype: each
+    of ``chunks`` threads counts the cells of a contiguous chunk of samples, :func:`stable_offsets` gives
+    each chunk its places within every cell (chunks in order, so the sort stays stable: the
+    same result), each thread scatters its chunk, and the sorted cells come from ``start``."""
+    n = x.shape[0]
+    per_set, total = _cell_sizes(ncell, n, set_size)
+    chunks = max(1, min(n, chunks))
+    cell = np.empty(n, index_like.dtype)
+    count = np.zeros((chunks, total), index_like.dtype)  # chunks x cells: small next to n
+    for t in prange(chunks):
+        _count_cells(t * n // chunks, (t + 1) * n // chunks, x, set_size, lo, width, ncell, axes,
+                     per_set, cell, count[t])
+    start = np.empty(total + 1, np.int64)
+    start[total] = stable_offsets(count)
+    start[:total] = count[0]
+    order = np.empty(n, index_like.dtype)
+    for t in prange(chunks):
+        _scatter_cells(t * n // chunks, (t + 1) * n // chunks, cell, count[t], order)
+    cell_of = cell  # reused: the sorted cells, one run per cell
+    for t in prange(chunks):
+        for c in range(t * total // chunks, (t + 1) * total // chunks):
+            for r in range(start[c], start[c + 1]):
+                cell_of[r] = c
+    return start, order, cell_of
 
 
 @njit(cache=True, inline="always")
@@ -461,6 +529,12 @@ def parallel_chunks() -> int:
     return 64 * numba.get_num_threads()
 
 
+def sort_chunks() -> int:
+    """Chunks of the parallel counting sorts: one per thread (each chunk counts every cell or
+    digit, so more chunks would only cost memory and a longer prefix sum)."""
+    return numba.get_num_threads()
+
+
 @njit(cache=True)
 def grid_layout(extent, d_max, set_size):
     """Axes to grid and their cell counts: axes with >= 3 cells of side >= d_max, at most
@@ -556,7 +630,8 @@ def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.
     width = extent[axes] / ncell
     # Row numbers fit int32 (half the memory) where there are fewer than 2**31 samples.
     start, perm, cell_of = _compact_sort(x, set_size, lo[axes], width, ncell, axes,
-                                         np.empty(0, np.int32 if x.shape[0] < 2**31 else np.int64))
+                                         np.empty(0, np.int32 if x.shape[0] < 2**31 else np.int64),
+                                         sort_chunks())
     xt = _gather_transposed(x, perm)
     wide = _offset_bound(start, int(np.prod(ncell)), ncell, set_size) > _SHORT_OFFSET_MAX
     wsum = np.empty(x.shape[0], np.int64)
@@ -573,10 +648,9 @@ def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.
 # Python calls these two, compiled functions their callees: numba 0.68 fails to box the
 # arrays of a cached function that was loaded as the callee of another one first.
 @njit(cache=True)
-def _compact_sort(x, set_size, lo, width, ncell, axes, index_like):
-    """:func:`_grid_sort` with the order and cells as ``index_like``'s dtype."""
-    start, order, cell_of = _grid_sort(x, set_size, lo, width, ncell, axes)
-    return start, order.astype(index_like.dtype), cell_of.astype(index_like.dtype)
+def _compact_sort(x, set_size, lo, width, ncell, axes, index_like, chunks):
+    """:func:`_grid_sort_parallel`."""
+    return _grid_sort_parallel(x, set_size, lo, width, ncell, axes, index_like, chunks)
 
 
 @njit(cache=True)
@@ -588,11 +662,11 @@ def _compact_csr(xt, cell_of, start, ncell, extent, tiling, d2_max, d_max, d_min
     return indptr, nbr
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _gather_transposed(x, perm):
     """``x[perm].T`` as a C-contiguous (D, n) array, without the (n, D) temporary."""
     xt = np.empty((x.shape[1], perm.shape[0]))
-    for r in range(perm.shape[0]):
+    for r in prange(perm.shape[0]):
         for ax in range(x.shape[1]):
             xt[ax, r] = x[perm[r], ax]
     return xt

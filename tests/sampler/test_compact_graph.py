@@ -85,7 +85,7 @@ def test_offset_bound_holds(dim, set_size, tiling, monkeypatch):
         lo, extent = points.min(axis=0), np.ptp(points, axis=0)
     axes, ncell = neighbors._layout(extent, 2 * r_max(dim, set_size // 3), set_size)
     start, _, _ = neighbors._compact_sort(points, set_size, lo[axes], extent[axes] / ncell,
-                                          ncell, axes, np.empty(0, np.int64))
+                                          ncell, axes, np.empty(0, np.int64), 2)
     bound = neighbors._offset_bound(start, int(np.prod(ncell)), ncell, set_size)
     assert 0 < np.abs(nbr).max() <= bound
 
@@ -159,7 +159,7 @@ def test_floor_keeps_the_order(dim, set_size, n, tiling):
         rounds_numba.compact_rounds(key, indptr, nbr, np.empty(0, np.int32), set_size, xt, extent,
                                     tiling, d_max, d_min, 8.0, scale, set_size, count, bits, 0,
                                     share)
-        orders.append(rounds_numba.removal_order(key, set_size, count, bits))
+        orders.append(rounds_numba.removal_order(key, set_size, count, bits, 2))
         removed.append(np.count_nonzero(key >= 0))
     for eliminated, survivors in orders[1:]:
         np.testing.assert_array_equal(eliminated, orders[0][0])
@@ -185,7 +185,53 @@ def test_removal_order_sorts_the_keys():
         weights[:5] = 0
         key[k * set_size + removed] = (weights << bits) | (set_size - 1 - removed)
         expected.append(removed[np.argsort(-key[k * set_size + removed])][:count])
-    eliminated, survivors = rounds_numba.removal_order(key, set_size, count, bits)
+    eliminated, survivors = rounds_numba.removal_order(key, set_size, count, bits, 3)
     np.testing.assert_array_equal(eliminated, np.array(expected))
     for k in range(k_sets):
         np.testing.assert_array_equal(survivors[k], np.setdiff1d(np.arange(set_size), expected[k]))
+
+
+@pytest.mark.parametrize("chunks", [1, 2, 3, 7])
+@pytest.mark.parametrize("index", [np.int32, np.int64])
+def test_parallel_cell_sort_is_stable(chunks, index):
+    """The parallel counting sort of the grid (``_compact_sort``) orders the samples by (set,
+    cell) and, within a cell, by index, as a stable sort does, with chunk boundaries inside the
+    runs of samples of one cell (3 x 3 cells per set, ~110 samples each); the serial
+    ``_grid_sort`` agrees. Catches chunks scattered out of order, a chunk's samples reversed,
+    offsets counted chunk by chunk instead of cell by cell, and wrong sorted cells."""
+    rng = np.random.default_rng(5)
+    set_size, k_sets = 1000, 2
+    points = rng.random((k_sets * set_size, 2))
+    lo, width, ncell, axes = np.zeros(2), np.full(2, 1 / 3), np.array([3, 3]), np.array([1, 0])
+    grid = np.minimum((points[:, axes] - lo) / width, 2).astype(np.int64)
+    cell = np.arange(k_sets * set_size) // set_size * 9 + grid[:, 0] * 3 + grid[:, 1]
+    order = np.argsort(cell, kind="stable")
+    start = np.concatenate([[0], np.cumsum(np.bincount(cell, minlength=9 * k_sets))])
+    for got in (neighbors._compact_sort(points, set_size, lo, width, ncell, axes,
+                                        np.empty(0, index), chunks),
+                neighbors._grid_sort(points, set_size, lo, width, ncell, axes)):
+        np.testing.assert_array_equal(got[0], start)
+        np.testing.assert_array_equal(got[1], order)
+        np.testing.assert_array_equal(got[2], cell[order])
+
+
+@pytest.mark.parametrize("chunks", [1, 2, 3, 7])
+def test_parallel_digit_pass_is_stable(chunks):
+    """One parallel radix pass (``_digit_pass_parallel``) moves the keys by their digit and,
+    among keys of one digit, keeps their order (chunk boundaries inside those runs: 4 digits
+    for 5000 keys), as the serial pass does; the parallel sort of 70000 keys (above the size
+    from which it runs) is ``np.sort``. Catches chunks scattered out of order or reversed,
+    whose sort is then wrong."""
+    from sampler import rounds_numba
+
+    rng = np.random.default_rng(9)
+    source = rng.integers(0, 2**40, 5000) << rounds_numba._DIGIT_BITS | rng.integers(0, 4, 5000)
+    expected = source[np.argsort(source & ((1 << rounds_numba._DIGIT_BITS) - 1), kind="stable")]
+    for passed, rows in ((rounds_numba._digit_pass_parallel, chunks),
+                         (rounds_numba._digit_pass, 1)):
+        target = np.empty_like(source)
+        passed(source, target, 0, np.empty((rows, 1 << rounds_numba._DIGIT_BITS), np.int64))
+        np.testing.assert_array_equal(target, expected)
+    keys = rng.integers(0, 2 ** rng.integers(1, 62, 70000), dtype=np.int64)
+    assert len(keys) >= rounds_numba._PARALLEL_SORT_MIN
+    np.testing.assert_array_equal(rounds_numba._sorted_keys(keys, chunks), np.sort(keys))
