@@ -69,13 +69,50 @@ def _local_maxima_range(a0, a1, active, indptr, nbr, relative, key, blocker, top
         top[a] = best
 
 
+@njit(cache=True)
+def _split_range(a0, a1, active, fresh, top, key, floor, set_size):
+    """Split active[a0:a1] by :func:`_local_maxima_range`'s ``top``, keeping the order: the
+    local maxima to fresh[a0:], the unfrozen rest to the front of active[a0:a1] (the frozen
+    ones leave). Returns their numbers."""
+    n_fresh = 0
+    kept = 0
+    for a in range(a0, a1):
+        p = active[a]
+        if top[a]:
+            fresh[a0 + n_fresh] = p
+            n_fresh += 1
+        elif key[p] >= floor[p // set_size]:
+            active[a0 + kept] = p
+            kept += 1
+    return n_fresh, kept
+
+
+@njit(cache=True)
+def _close_gaps(values, chunks, n, sizes):
+    """Move the runs values[a0_k:a0_k + sizes[k]] (a0_k = k n // chunks) together, in order;
+    returns their total. Each run moves left, so a forward copy is safe."""
+    at = 0
+    for k in range(chunks):
+        a0 = k * n // chunks
+        for t in range(sizes[k]):
+            values[at + t] = values[a0 + t]
+        at += sizes[k]
+    return at
+
+
 @njit(cache=True, parallel=True)
-def _local_maxima_parallel(active, indptr, nbr, relative, key, blocker, top, floor, set_size,
-                           chunks):
-    n = active.shape[0]
+def _local_maxima_parallel(active, n, fresh, indptr, nbr, relative, key, blocker, top, floor,
+                           set_size, chunks, sizes):
+    """:func:`_local_maxima_range` and :func:`_split_range` of active[:n] in ``chunks``
+    parallel chunks, then the chunks' runs put together (:func:`_close_gaps`): the same
+    fresh and active lists as serially. ``sizes``: (2, chunks) scratch. Returns
+    ``(n_fresh, n_active)``."""
     for k in prange(chunks):
-        _local_maxima_range(k * n // chunks, (k + 1) * n // chunks, active, indptr, nbr,
-                            relative, key, blocker, top, floor, set_size)
+        a0, a1 = k * n // chunks, (k + 1) * n // chunks
+        _local_maxima_range(a0, a1, active, indptr, nbr, relative, key, blocker, top, floor,
+                            set_size)
+        sizes[0, k], sizes[1, k] = _split_range(a0, a1, active, fresh, top, key, floor, set_size)
+    return (_close_gaps(fresh, chunks, n, sizes[0]), _close_gaps(active, chunks, n, sizes[1]))
 
 
 @njit(cache=True)
@@ -339,6 +376,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
     top = np.empty(n, np.bool_)
     live_max = np.empty(k_sets, np.int64)
     parts = _push_parts(indptr, nbr, relative) if chunks > 0 else 0
+    sizes = np.empty((2, max(1, chunks)), np.int64)
     while True:
         if n_active == 0:  # every live key is frozen: count the last removals, then thaw
             live_max[:] = -1
@@ -352,22 +390,14 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         # those frozen (below the floor).
         # Parallel loops cost a launch (much more on a busy machine): only for big rounds.
         if chunks > 0 and n_active >= _PARALLEL_MIN:
-            _local_maxima_parallel(active[:n_active], indptr, nbr, relative, key, blocker, top,
-                                   floor, set_size, chunks)
+            n_fresh, n_active = _local_maxima_parallel(active, n_active, fresh, indptr, nbr,
+                                                       relative, key, blocker, top, floor,
+                                                       set_size, chunks, sizes)
         else:
             _local_maxima_range(0, n_active, active, indptr, nbr, relative, key, blocker, top,
                                 floor, set_size)
-        n_fresh = 0
-        kept = 0
-        for a in range(n_active):
-            p = active[a]
-            if top[a]:
-                fresh[n_fresh] = p
-                n_fresh += 1
-            elif key[p] >= floor[p // set_size]:
-                active[kept] = p
-                kept += 1
-        n_active = kept
+            n_fresh, n_active = _split_range(0, n_active, active, fresh, top, key, floor,
+                                             set_size)
         # Each set's largest unfrozen live key is a local maximum, so it is among the fresh
         # ones; where none is, every live key is below the floor and every removed one at or
         # above it (a frozen key is never a maximum), so -1 counts the same keys.
