@@ -275,23 +275,51 @@ def _estimated_weight(indptr, nbr, relative, xt, extent, tiling, d_max, d_min, a
 
 
 @njit(cache=True)
-def _count_pending(pending, n_pending, key, live_max, counted, count, done, set_size):
-    """Count the removed keys in ``pending`` above their set's live maximum (they stay
-    counted: live keys only fall) and keep the others; sets reaching ``count`` are done.
-    Returns the new number pending and whether a set just got done."""
-    finished = False
+def _count_pending_range(c0, c1, pending, key, live_max, counted, set_size):
+    """Count into ``counted`` (per set) the removed keys of pending[c0:c1] above their set's
+    live maximum and keep the others, in order, at the front of pending[c0:c1]; returns
+    their number."""
     kept = 0
-    for c in range(n_pending):
+    for c in range(c0, c1):
         p = pending[c]
-        k = p // set_size
-        if ~key[p] > live_max[k]:
-            counted[k] += 1
-            if counted[k] >= count and not done[k]:
-                done[k] = True
-                finished = True
+        if ~key[p] > live_max[p // set_size]:
+            counted[p // set_size] += 1
         else:
-            pending[kept] = p
+            pending[c0 + kept] = p
             kept += 1
+    return kept
+
+
+@njit(cache=True, parallel=True)
+def _count_pending_parallel(pending, n_pending, key, live_max, counted, set_size, chunks, sizes):
+    """:func:`_count_pending_range` of pending[:n_pending] in ``chunks`` parallel chunks, each
+    with its own counts; the kept runs put together (:func:`_close_gaps`)."""
+    tally = np.zeros((chunks, counted.shape[0]), np.int64)
+    for t in prange(chunks):
+        sizes[t] = _count_pending_range(t * n_pending // chunks, (t + 1) * n_pending // chunks,
+                                        pending, key, live_max, tally[t], set_size)
+    for t in range(chunks):
+        counted += tally[t]
+    return _close_gaps(pending, chunks, n_pending, sizes)
+
+
+@njit(cache=True)
+def _count_pending(pending, n_pending, key, live_max, counted, count, done, set_size, chunks,
+                   sizes):
+    """Count the removed keys in ``pending`` above their set's live maximum (they stay
+    counted: live keys only fall) and keep the others (in ``chunks`` parallel chunks where
+    there are many; ``sizes``: scratch of ``chunks``); sets reaching ``count`` are done.
+    Returns the new number pending and whether a set just got done."""
+    if chunks > 0 and n_pending >= _PARALLEL_MIN:
+        kept = _count_pending_parallel(pending, n_pending, key, live_max, counted, set_size,
+                                       chunks, sizes)
+    else:
+        kept = _count_pending_range(0, n_pending, pending, key, live_max, counted, set_size)
+    finished = False
+    for k in range(counted.shape[0]):
+        if counted[k] >= count and not done[k]:
+            done[k] = True
+            finished = True
     return kept, finished
 
 
@@ -381,7 +409,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         if n_active == 0:  # every live key is frozen: count the last removals, then thaw
             live_max[:] = -1
             n_pending, _ = _count_pending(pending, n_pending, key, live_max, counted, count,
-                                          done, set_size)
+                                          done, set_size, chunks, sizes[0])
             n_active = _thaw(key, indptr, nbr, relative, xt, extent, tiling, d_max, d_min, alpha,
                              scale, set_size, bits, floor, done, active)
             if n_active == 0:
@@ -408,7 +436,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         finished = False
         if np.any(removed >= count):  # before, no set can have ``count`` keys counted
             n_pending, finished = _count_pending(pending, n_pending, key, live_max, counted,
-                                                 count, done, set_size)
+                                                 count, done, set_size, chunks, sizes[0])
         # Push the removed samples' contributions: local maxima are pairwise non-adjacent,
         # and integer sums do not depend on the order.
         if parts > 0 and n_fresh >= _PARALLEL_PUSH_MIN:
