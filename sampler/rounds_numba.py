@@ -524,11 +524,12 @@ def _sorted_keys(keys, chunks):
     """The non-negative int64 ``keys`` in increasing order, by an LSD radix sort (as many
     passes as the largest key has digits): about half the time of numba's quicksort on the
     removal keys of a large set; in ``chunks`` on the threads from :data:`_PARALLEL_SORT_MIN`
-    keys on."""
+    keys on. ``keys`` is the first buffer of the passes (overwritten; no copy, which would
+    be the largest array of a large set's order)."""
     most = np.int64(0)
     for v in keys:
         most = max(most, v)
-    source = keys.copy()
+    source = keys
     target = np.empty_like(source)
     parallel = source.shape[0] >= _PARALLEL_SORT_MIN
     count = np.empty((max(1, chunks) if parallel else 1, 1 << _DIGIT_BITS), np.int64)

@@ -234,4 +234,63 @@ def test_parallel_digit_pass_is_stable(chunks):
         np.testing.assert_array_equal(target, expected)
     keys = rng.integers(0, 2 ** rng.integers(1, 62, 70000), dtype=np.int64)
     assert len(keys) >= rounds_numba._PARALLEL_SORT_MIN
-    np.testing.assert_array_equal(rounds_numba._sorted_keys(keys, chunks), np.sort(keys))
+    expected = np.sort(keys)
+    np.testing.assert_array_equal(rounds_numba._sorted_keys(keys, chunks), expected)
+
+
+@pytest.mark.parametrize("share", [0.0, 0.75])
+def test_parallel_rounds_are_the_serial_rounds(share):
+    """The rounds with their parallel parts (local maxima and the split of the active list,
+    the push, the count of pending removals: each from 32768 samples on) give the removal keys
+    of the serial rounds, in two sets of 60000 (7 chunks: boundaries anywhere). Catches a
+    chunk's run of fresh, active or pending samples lost or moved out of order, and counts of
+    a chunk left out of the stop test."""
+    from sampler import rounds_numba
+
+    set_size, k_sets, n = 60000, 2, 20000
+    points = np.random.default_rng(4).random((k_sets * set_size, 2))
+    lo, extent, d_max, d_min, scale = _parameters(points, set_size, n, True)
+    perm, indptr, nbr, wsum, xt = neighbors.compact_graph(points, set_size, lo, extent, True,
+                                                          d_max, d_min, 8.0, scale)
+    bits = rounds_numba.key_bits(set_size)
+    start = rounds_numba.initial_keys(wsum, perm, set_size, bits)
+    removed = []
+    for chunks in (0, 7):
+        key = start.copy()
+        rounds_numba.compact_rounds(key, indptr, nbr, np.empty(0, np.int32), set_size, xt, extent,
+                                    True, d_max, d_min, 8.0, scale, set_size, set_size - n, bits,
+                                    chunks, share)
+        removed.append(key)
+    assert np.count_nonzero(removed[0] >= 0) > 2 * 32768
+    np.testing.assert_array_equal(removed[1], removed[0])
+
+
+@pytest.mark.parametrize("chunks", [2, 7])
+def test_parallel_pending_count_is_the_serial_count(chunks):
+    """The count of pending removals in parallel chunks (from 32768 pending on) counts, keeps
+    (in order) and marks done what the serial count does and what its definition says: a key
+    counts when it is above its set's live maximum; a set is done at ``count``. Catches a
+    chunk's counts left out, kept runs lost or reordered, and sets marked done wrongly."""
+    from sampler import rounds_numba
+
+    rng = np.random.default_rng(6)
+    set_size, k_sets = 30000, 3
+    key = rng.integers(0, 2**40, k_sets * set_size)
+    removed = rng.random(len(key)) < 0.6
+    key[removed] = ~key[removed]
+    pending = np.flatnonzero(removed).astype(np.int32)
+    assert len(pending) >= 32768
+    live_max = np.array([2**39, 2**39 + 2**38, 2**41])
+    above = ~key[pending] > live_max[pending // set_size]
+    counted = np.array([5, 0, 0]) + np.bincount(pending[above] // set_size, minlength=k_sets)
+    count = counted[0]  # set 0 gets done, set 1 (fewer above) not, set 2 was done
+    assert counted[1] < count
+    for rows in (0, chunks):
+        got, tally, done = pending.copy(), np.array([5, 0, 0]), np.array([False, False, True])
+        kept, finished = rounds_numba._count_pending(got, len(got), key, live_max, tally, count,
+                                                     done, set_size, rows,
+                                                     np.empty(max(1, rows), np.int64))
+        np.testing.assert_array_equal(got[:kept], pending[~above])
+        np.testing.assert_array_equal(tally, counted)
+        np.testing.assert_array_equal(done, [True, False, True])
+        assert finished
