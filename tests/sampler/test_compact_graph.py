@@ -280,7 +280,7 @@ def test_parallel_pending_count_is_the_serial_count(chunks):
     key[removed] = ~key[removed]
     pending = np.flatnonzero(removed).astype(np.int32)
     assert len(pending) >= 32768
-    live_max = np.array([2**39, 2**39 + 2**38, 2**41])
+    live_max = np.array([2**39, 2**39 + 2**38, 2**38])
     above = ~key[pending] > live_max[pending // set_size]
     counted = np.array([5, 0, 0]) + np.bincount(pending[above] // set_size, minlength=k_sets)
     count = counted[0]  # set 0 gets done, set 1 (fewer above) not, set 2 was done
