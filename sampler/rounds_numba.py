@@ -398,9 +398,11 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         if key[p] >= floor[p // set_size]:
             active[n_active] = p
             n_active += 1
-    pending = np.empty(n, np.int32)  # pending[:n_pending]: removed, key not above live max
+    # pending[:n_pending]: removed, key not above live max. Removed and live rows are
+    # disjoint, so n_pending + n_active <= n, and a round's local maxima, at most n_active,
+    # fit at the end of the same array: no array of their own.
+    pending = np.empty(n, np.int32)
     n_pending = 0
-    fresh = np.empty(n, np.int32)
     top = np.empty(n, np.bool_)
     live_max = np.empty(k_sets, np.int64)
     parts = _push_parts(indptr, nbr, relative) if chunks > 0 else 0
@@ -417,6 +419,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         # Split the active samples into local maxima (fresh), the rest (still active) and
         # those frozen (below the floor).
         # Parallel loops cost a launch (much more on a busy machine): only for big rounds.
+        fresh = pending[n - n_active:]
         if chunks > 0 and n_active >= _PARALLEL_MIN:
             n_fresh, n_active = _local_maxima_parallel(active, n_active, fresh, indptr, nbr,
                                                        relative, key, blocker, top, floor,
@@ -446,7 +449,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         else:
             _push(fresh, 0, n_fresh, indptr, nbr, q_transposed, relative, xt, extent, tiling,
                   d_max, d_min, alpha, scale, set_size, bits, key, done, floor)
-        for c in range(n_fresh):
+        for c in range(n_fresh):  # pending[n_pending] is at or before fresh[c]: read first
             p = fresh[c]
             k = p // set_size
             if not done[k]:
