@@ -142,6 +142,14 @@ def _scatter_cells(p0, p1, cell, fill, order):
 
 
 @njit(cache=True)
+def move_left(values, source, target, size):
+    """values[target:target + size] = values[source:source + size] for target <= source (a
+    forward copy, safe where the two overlap; one array per loop, so it vectorizes)."""
+    for t in range(size):
+        values[target + t] = values[source + t]
+
+
+@njit(cache=True)
 def _cell_sizes(ncell, n, set_size):
     """Cells per set and in all: ``(per_set, total)``."""
     per_set = 1
@@ -976,12 +984,11 @@ def _grid_csr(xt, cell_of, start, ncell, extent, tiling, d2_max, default, d_max,
         region[1:] = np.cumsum(used)
     at = 0
     for k in range(chunks):  # regions start at or after their compacted place: move left
-        for t in range(used[k]):
-            nbr[at + t] = nbr[region[k] + t]
-            if quantized.shape[0] > 0:
-                quantized[at + t] = quantized[region[k] + t]
-            elif not default:
-                dist[at + t] = dist[region[k] + t]
+        move_left(nbr, region[k], at, used[k])
+        if quantized.shape[0] > 0:
+            move_left(quantized, region[k], at, used[k])
+        elif not default:
+            move_left(dist, region[k], at, used[k])
         at += used[k]
     for p in range(n):
         indptr[p + 1] += indptr[p]

@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import neighbor_row, quantized_pair_weight, set_graph, stable_offsets
+from .neighbors import (move_left, neighbor_row, quantized_pair_weight, set_graph,
+                        stable_offsets)
 
 # Rounds with fewer active samples test them serially: a parallel launch costs more than
 # they do, much more on a busy machine.
@@ -90,12 +91,10 @@ def _split_range(a0, a1, active, fresh, top, key, floor, set_size):
 @njit(cache=True)
 def _close_gaps(values, chunks, n, sizes):
     """Move the runs values[a0_k:a0_k + sizes[k]] (a0_k = k n // chunks) together, in order;
-    returns their total. Each run moves left, so a forward copy is safe."""
+    returns their total."""
     at = 0
     for k in range(chunks):
-        a0 = k * n // chunks
-        for t in range(sizes[k]):
-            values[at + t] = values[a0 + t]
+        move_left(values, k * n // chunks, at, sizes[k])
         at += sizes[k]
     return at
 
