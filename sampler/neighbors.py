@@ -178,9 +178,10 @@ def _grid_sort(x, set_size, lo, width, ncell, axes):
 @njit(cache=True, parallel=True)
 def _grid_sort_parallel(x, set_size, lo, width, ncell, axes, index_like, chunks):
     """:func:`_grid_sort` on the threads, the order and cells as ``index_like``'s dtype: each
-    of ``chunks`` threads counts the cells of a contiguous chunk of samples, :func:`stable_offsets` gives
-    each chunk its places within every cell (chunks in order, so the sort stays stable: the
-    same result), each thread scatters its chunk, and the sorted cells come from ``start``."""
+    of ``chunks`` threads counts the cells of a contiguous chunk of samples,
+    :func:`stable_offsets` gives each chunk its places within every cell (chunks in order, so
+    the sort stays stable: the same result), each thread scatters its chunk, and the sorted
+    cells come from ``start``."""
     n = x.shape[0]
     per_set, total = _cell_sizes(ncell, n, set_size)
     chunks = max(1, min(n, chunks))
