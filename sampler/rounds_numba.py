@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import neighbor_row, quantized_pair_weight, set_graph
+from .neighbors import (move_left, neighbor_row, quantized_pair_weight, set_graph,
+                        stable_offsets)
 
 # Rounds with fewer active samples test them serially: a parallel launch costs more than
 # they do, much more on a busy machine.
@@ -69,13 +70,48 @@ def _local_maxima_range(a0, a1, active, indptr, nbr, relative, key, blocker, top
         top[a] = best
 
 
+@njit(cache=True)
+def _split_range(a0, a1, active, fresh, top, key, floor, set_size):
+    """Split active[a0:a1] by :func:`_local_maxima_range`'s ``top``, keeping the order: the
+    local maxima to fresh[a0:], the unfrozen rest to the front of active[a0:a1] (the frozen
+    ones leave). Returns their numbers."""
+    n_fresh = 0
+    kept = 0
+    for a in range(a0, a1):
+        p = active[a]
+        if top[a]:
+            fresh[a0 + n_fresh] = p
+            n_fresh += 1
+        elif key[p] >= floor[p // set_size]:
+            active[a0 + kept] = p
+            kept += 1
+    return n_fresh, kept
+
+
+@njit(cache=True)
+def _close_gaps(values, chunks, n, sizes):
+    """Move the runs values[a0_k:a0_k + sizes[k]] (a0_k = k n // chunks) together, in order;
+    returns their total."""
+    at = 0
+    for k in range(chunks):
+        move_left(values, k * n // chunks, at, sizes[k])
+        at += sizes[k]
+    return at
+
+
 @njit(cache=True, parallel=True)
-def _local_maxima_parallel(active, indptr, nbr, relative, key, blocker, top, floor, set_size,
-                           chunks):
-    n = active.shape[0]
+def _local_maxima_parallel(active, n, fresh, indptr, nbr, relative, key, blocker, top, floor,
+                           set_size, chunks, sizes):
+    """:func:`_local_maxima_range` and :func:`_split_range` of active[:n] in ``chunks``
+    parallel chunks, then the chunks' runs put together (:func:`_close_gaps`): the same
+    fresh and active lists as serially. ``sizes``: (2, chunks) scratch. Returns
+    ``(n_fresh, n_active)``."""
     for k in prange(chunks):
-        _local_maxima_range(k * n // chunks, (k + 1) * n // chunks, active, indptr, nbr,
-                            relative, key, blocker, top, floor, set_size)
+        a0, a1 = k * n // chunks, (k + 1) * n // chunks
+        _local_maxima_range(a0, a1, active, indptr, nbr, relative, key, blocker, top, floor,
+                            set_size)
+        sizes[0, k], sizes[1, k] = _split_range(a0, a1, active, fresh, top, key, floor, set_size)
+    return (_close_gaps(fresh, chunks, n, sizes[0]), _close_gaps(active, chunks, n, sizes[1]))
 
 
 @njit(cache=True)
@@ -238,23 +274,51 @@ def _estimated_weight(indptr, nbr, relative, xt, extent, tiling, d_max, d_min, a
 
 
 @njit(cache=True)
-def _count_pending(pending, n_pending, key, live_max, counted, count, done, set_size):
-    """Count the removed keys in ``pending`` above their set's live maximum (they stay
-    counted: live keys only fall) and keep the others; sets reaching ``count`` are done.
-    Returns the new number pending and whether a set just got done."""
-    finished = False
+def _count_pending_range(c0, c1, pending, key, live_max, counted, set_size):
+    """Count into ``counted`` (per set) the removed keys of pending[c0:c1] above their set's
+    live maximum and keep the others, in order, at the front of pending[c0:c1]; returns
+    their number."""
     kept = 0
-    for c in range(n_pending):
+    for c in range(c0, c1):
         p = pending[c]
-        k = p // set_size
-        if ~key[p] > live_max[k]:
-            counted[k] += 1
-            if counted[k] >= count and not done[k]:
-                done[k] = True
-                finished = True
+        if ~key[p] > live_max[p // set_size]:
+            counted[p // set_size] += 1
         else:
-            pending[kept] = p
+            pending[c0 + kept] = p
             kept += 1
+    return kept
+
+
+@njit(cache=True, parallel=True)
+def _count_pending_parallel(pending, n_pending, key, live_max, counted, set_size, chunks, sizes):
+    """:func:`_count_pending_range` of pending[:n_pending] in ``chunks`` parallel chunks, each
+    with its own counts; the kept runs put together (:func:`_close_gaps`)."""
+    tally = np.zeros((chunks, counted.shape[0]), np.int64)
+    for t in prange(chunks):
+        sizes[t] = _count_pending_range(t * n_pending // chunks, (t + 1) * n_pending // chunks,
+                                        pending, key, live_max, tally[t], set_size)
+    for t in range(chunks):
+        counted += tally[t]
+    return _close_gaps(pending, chunks, n_pending, sizes)
+
+
+@njit(cache=True)
+def _count_pending(pending, n_pending, key, live_max, counted, count, done, set_size, chunks,
+                   sizes):
+    """Count the removed keys in ``pending`` above their set's live maximum (they stay
+    counted: live keys only fall) and keep the others (in ``chunks`` parallel chunks where
+    there are many; ``sizes``: scratch of ``chunks``); sets reaching ``count`` are done.
+    Returns the new number pending and whether a set just got done."""
+    if chunks > 0 and n_pending >= _PARALLEL_MIN:
+        kept = _count_pending_parallel(pending, n_pending, key, live_max, counted, set_size,
+                                       chunks, sizes)
+    else:
+        kept = _count_pending_range(0, n_pending, pending, key, live_max, counted, set_size)
+    finished = False
+    for k in range(counted.shape[0]):
+        if counted[k] >= count and not done[k]:
+            done[k] = True
+            finished = True
     return kept, finished
 
 
@@ -333,17 +397,20 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         if key[p] >= floor[p // set_size]:
             active[n_active] = p
             n_active += 1
-    pending = np.empty(n, np.int32)  # pending[:n_pending]: removed, key not above live max
+    # pending[:n_pending]: removed, key not above live max. Removed and live rows are
+    # disjoint, so n_pending + n_active <= n, and a round's local maxima, at most n_active,
+    # fit at the end of the same array: no array of their own.
+    pending = np.empty(n, np.int32)
     n_pending = 0
-    fresh = np.empty(n, np.int32)
     top = np.empty(n, np.bool_)
     live_max = np.empty(k_sets, np.int64)
     parts = _push_parts(indptr, nbr, relative) if chunks > 0 else 0
+    sizes = np.empty((2, max(1, chunks)), np.int64)
     while True:
         if n_active == 0:  # every live key is frozen: count the last removals, then thaw
             live_max[:] = -1
             n_pending, _ = _count_pending(pending, n_pending, key, live_max, counted, count,
-                                          done, set_size)
+                                          done, set_size, chunks, sizes[0])
             n_active = _thaw(key, indptr, nbr, relative, xt, extent, tiling, d_max, d_min, alpha,
                              scale, set_size, bits, floor, done, active)
             if n_active == 0:
@@ -351,23 +418,16 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         # Split the active samples into local maxima (fresh), the rest (still active) and
         # those frozen (below the floor).
         # Parallel loops cost a launch (much more on a busy machine): only for big rounds.
+        fresh = pending[n - n_active:]
         if chunks > 0 and n_active >= _PARALLEL_MIN:
-            _local_maxima_parallel(active[:n_active], indptr, nbr, relative, key, blocker, top,
-                                   floor, set_size, chunks)
+            n_fresh, n_active = _local_maxima_parallel(active, n_active, fresh, indptr, nbr,
+                                                       relative, key, blocker, top, floor,
+                                                       set_size, chunks, sizes)
         else:
             _local_maxima_range(0, n_active, active, indptr, nbr, relative, key, blocker, top,
                                 floor, set_size)
-        n_fresh = 0
-        kept = 0
-        for a in range(n_active):
-            p = active[a]
-            if top[a]:
-                fresh[n_fresh] = p
-                n_fresh += 1
-            elif key[p] >= floor[p // set_size]:
-                active[kept] = p
-                kept += 1
-        n_active = kept
+            n_fresh, n_active = _split_range(0, n_active, active, fresh, top, key, floor,
+                                             set_size)
         # Each set's largest unfrozen live key is a local maximum, so it is among the fresh
         # ones; where none is, every live key is below the floor and every removed one at or
         # above it (a frozen key is never a maximum), so -1 counts the same keys.
@@ -378,7 +438,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         finished = False
         if np.any(removed >= count):  # before, no set can have ``count`` keys counted
             n_pending, finished = _count_pending(pending, n_pending, key, live_max, counted,
-                                                 count, done, set_size)
+                                                 count, done, set_size, chunks, sizes[0])
         # Push the removed samples' contributions: local maxima are pairwise non-adjacent,
         # and integer sums do not depend on the order.
         if parts > 0 and n_fresh >= _PARALLEL_PUSH_MIN:
@@ -388,7 +448,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
         else:
             _push(fresh, 0, n_fresh, indptr, nbr, q_transposed, relative, xt, extent, tiling,
                   d_max, d_min, alpha, scale, set_size, bits, key, done, floor)
-        for c in range(n_fresh):
+        for c in range(n_fresh):  # pending[n_pending] is at or before fresh[c]: read first
             p = fresh[c]
             k = p // set_size
             if not done[k]:
@@ -413,46 +473,85 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
 _DIGIT_BITS = 11
 
 
+# Keys sorted on the threads from this many on (each pass two parallel launches).
+_PARALLEL_SORT_MIN = 65536
+
+
+@njit(cache=True)
+def _count_digits(source, a0, a1, shift, count):
+    """The digits at ``shift`` of source[a0:a1], counted into ``count``."""
+    mask = (1 << _DIGIT_BITS) - 1
+    for i in range(a0, a1):
+        count[(source[i] >> shift) & mask] += 1
+
+
+@njit(cache=True)
+def _scatter_digits(source, a0, a1, target, shift, fill):
+    """target[fill[d]] = v for v = source[i], i in a0..a1-1, of digit d, ``fill`` advancing."""
+    mask = (1 << _DIGIT_BITS) - 1
+    for i in range(a0, a1):
+        v = source[i]
+        d = (v >> shift) & mask
+        target[fill[d]] = v
+        fill[d] += 1
+
+
 @njit(cache=True)
 def _digit_pass(source, target, shift, count):
-    """One stable counting-sort pass of ``source`` into ``target`` by the digit at ``shift``."""
-    mask = (1 << _DIGIT_BITS) - 1
+    """One stable counting-sort pass of ``source`` into ``target`` by the digit at ``shift``
+    (``count``: one row of 2**_DIGIT_BITS)."""
     count[:] = 0
-    for v in source:
-        count[((v >> shift) & mask) + 1] += 1
-    for d in range(mask + 1):
-        count[d + 1] += count[d]
-    for v in source:
-        d = (v >> shift) & mask
-        target[count[d]] = v
-        count[d] += 1
+    _count_digits(source, 0, source.shape[0], shift, count[0])
+    stable_offsets(count)
+    _scatter_digits(source, 0, source.shape[0], target, shift, count[0])
+
+
+@njit(cache=True, parallel=True)
+def _digit_pass_parallel(source, target, shift, count):
+    """:func:`_digit_pass` with one contiguous chunk of ``source`` per row of ``count``, each
+    counted and scattered by one thread at the places :func:`stable_offsets` gives (chunks
+    in order: the same stable result)."""
+    n = source.shape[0]
+    chunks = count.shape[0]
+    count[:] = 0
+    for t in prange(chunks):
+        _count_digits(source, t * n // chunks, (t + 1) * n // chunks, shift, count[t])
+    stable_offsets(count)
+    for t in prange(chunks):
+        _scatter_digits(source, t * n // chunks, (t + 1) * n // chunks, target, shift, count[t])
 
 
 @njit(cache=True)
-def _sorted_keys(keys):
+def _sorted_keys(keys, chunks):
     """The non-negative int64 ``keys`` in increasing order, by an LSD radix sort (as many
     passes as the largest key has digits): about half the time of numba's quicksort on the
-    removal keys of a large set."""
+    removal keys of a large set; in ``chunks`` on the threads from :data:`_PARALLEL_SORT_MIN`
+    keys on. ``keys`` is the first buffer of the passes (overwritten; no copy, which would
+    be the largest array of a large set's order)."""
     most = np.int64(0)
     for v in keys:
         most = max(most, v)
-    source = keys.copy()
+    source = keys
     target = np.empty_like(source)
-    count = np.empty((1 << _DIGIT_BITS) + 1, np.int64)
+    parallel = source.shape[0] >= _PARALLEL_SORT_MIN
+    count = np.empty((max(1, chunks) if parallel else 1, 1 << _DIGIT_BITS), np.int64)
     shift = 0
     while (most >> shift) > 0:
-        _digit_pass(source, target, shift, count)
+        if parallel:
+            _digit_pass_parallel(source, target, shift, count)
+        else:
+            _digit_pass(source, target, shift, count)
         source, target = target, source
         shift += _DIGIT_BITS
     return source
 
 
 @njit(cache=True)
-def removal_order(key, set_size, count, bits):
+def removal_order(key, set_size, count, bits, chunks):
     """Per set (rows k * s ... k * s + s - 1), the ``count`` largest removal keys (>= 0) in
     decreasing order as local positions, read from the keys' index part
     (m = s - 1 - (key & (2**bits - 1))), and the other positions ascending: (K, count) and
-    (K, s - count)."""
+    (K, s - count). Large sets sort in ``chunks`` on the threads (:func:`_sorted_keys`)."""
     k_sets = key.shape[0] // set_size
     mask = (np.int64(1) << bits) - 1
     eliminated = np.empty((k_sets, count), np.int64)
@@ -466,7 +565,7 @@ def removal_order(key, set_size, count, bits):
             if rows[r] >= 0:
                 removed[n_removed] = rows[r]
                 n_removed += 1
-        removed = _sorted_keys(removed[:n_removed])
+        removed = _sorted_keys(removed[:n_removed], chunks)
         keep[:] = True
         for c in range(count):
             m = set_size - 1 - (removed[n_removed - 1 - c] & mask)
