@@ -33,7 +33,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .neighbors_tree import add_axis_squares, tree_graph
+from .neighbors_tree import add_axis_squares, mirror_pairs, tree_graph
 
 #: Above this many dimensions every graph comes from the k-d tree (:mod:`.neighbors_tree`):
 #: the grid's cells no longer follow the d_max ball there (docs/benchmarks.md).
@@ -850,40 +850,11 @@ def _half_grid_pairs(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scal
 
 
 @njit(cache=True)
-def _mirror(half_ptr, half_nbr, half_q):
-    """Full CSR ``(indptr, nbr, q)`` from each pair listed once (row p: its pairs (p, q) with
-    the symmetric weight): the pair goes into both rows."""
-    n = half_ptr.shape[0] - 1
-    indptr = np.zeros(n + 1, np.int64)
-    for t in range(half_ptr[n]):
-        indptr[half_nbr[t] + 1] += 1
-    for p in range(n):
-        indptr[p + 1] += indptr[p] + half_ptr[p + 1] - half_ptr[p]
-    nbr = np.empty(indptr[n], np.int32)
-    q = np.empty(indptr[n], np.int32)
-    fill = indptr[:-1].copy()
-    for p in range(n):
-        at = fill[p]  # in a local: the stores below could alias fill[p]
-        for t in range(half_ptr[p], half_ptr[p + 1]):
-            j = half_nbr[t]
-            w = half_q[t]
-            nbr[at] = j
-            q[at] = w
-            at += 1
-            back = fill[j]
-            nbr[back] = p
-            q[back] = w
-            fill[j] = back + 1
-        fill[p] = at
-    return indptr, nbr, q
-
-
-@njit(cache=True)
 def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     """The graph of one (s, D) set, serially, with quantized default weights (``scale``):
     ``(perm, indptr, nbr, quantized)`` as from :func:`neighbor_graph` (the grid where
     :func:`grid_layout` finds axes, else the sweep). In 1D-3D the grid tests each pair once
-    (:func:`_half_grid_pairs`, then :func:`_mirror`); above, the k-d tree."""
+    (:func:`_half_grid_pairs`, then :func:`mirror_pairs`); above, the k-d tree."""
     s = x.shape[0]
     scales = np.full(1, scale)
     if x.shape[1] > GRID_MAX_DIM:
@@ -899,7 +870,7 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
         period = np.full(3, np.inf)
         if tiling:
             period[:x.shape[1]] = extent
-        indptr, nbr, quantized = _mirror(*_half_grid_pairs(
+        indptr, nbr, quantized = mirror_pairs(*_half_grid_pairs(
             x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling))
         return perm, indptr, nbr, quantized
     key = x[:, 0] - lo[0]

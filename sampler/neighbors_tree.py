@@ -506,10 +506,10 @@ def tree_graph(x, set_size, extent, tiling, d2_max, default, d_max, d_min, alpha
 @njit(cache=True)
 def mirror_pairs(half_ptr, half_nbr, half_w):
     """The CSR graph ``(indptr, nbr, w)`` of every ordered pair from each pair once: row p
-    of ``half_ptr``/``half_nbr`` holds the q > p of its pairs (p, q), ``half_w`` their
-    symmetric values (weights or distances, any dtype). Row r of the result lists the p < r
-    of the pairs (p, r) in increasing p, then its own q in their order: the rows are sorted
-    where the half rows are."""
+    of ``half_ptr``/``half_nbr`` holds the q of pairs (p, q) listed only there, ``half_w``
+    their symmetric values (weights or distances, any dtype). Where every q > p (the tree),
+    row r of the result lists the p < r of the pairs (p, r) in increasing p, then its own q
+    in their order: the rows are sorted where the half rows are."""
     n = half_ptr.shape[0] - 1
     indptr = np.zeros(n + 1, np.int64)
     for t in range(half_ptr[n]):
@@ -531,4 +531,5 @@ def mirror_pairs(half_ptr, half_nbr, half_w):
             nbr[back] = p
             w[back] = v
             fill[j] = back + 1
+        fill[p] = at  # a later row's pair (p' > p, q = p) goes after row p's own
     return indptr, nbr, w
