@@ -593,7 +593,8 @@ def _notes(results: dict) -> str:
                       + (", ".join(f"{d}D" for d in near) or "no dimension")
                       + (", not in " + ", ".join(f"{d}D" for d in steep) if steep else ""))
               + (" Where it is steeper, d_max is a large share of the unit period at these N "
-                 "(0.43 in 7D and 0.53 in 8D at N = 10K), so a sample's search box spans most "
+                 "(" + ", ".join(f"{2 * r_max(d, 10_000):.2f} in {d}D" for d in steep)
+                 + " at N = 10K), so a sample's search box spans most "
                  "of every axis and the k-d tree prunes few leaves: the neighbour search does "
                  "close to N^2 work until d_max is small against the period. The paper's own "
                  "rates fall as steeply there (exponents "
