@@ -24,6 +24,7 @@ import numpy as np
 import sampler  # noqa: F401  (LLVM setup before mitsuba)
 import drjit as dr  # noqa: E402
 import mitsuba as mi  # noqa: E402
+from render import splat  # noqa: E402
 
 BORDER = 2
 
@@ -44,11 +45,12 @@ def samples(res: int, count: int, n_channels: int) -> tuple:
     return pos, values, corner
 
 
-def splat_seconds(res: int, count: int, n_channels: int, rfilter, repeats: int) -> float:
-    """Best CPU seconds of one ``splat_groups`` call (after one untimed call)."""
-    from render import splat
-
-    pos, values, corner = samples(res, count, n_channels)
+def splat_seconds(res: int, count: int, drawn: tuple, n_channels: int, rfilter,
+                  repeats: int) -> float:
+    """Best CPU seconds of one ``splat_groups`` call (after one untimed call) of the first
+    ``n_channels`` channels of ``drawn`` (:func:`samples`)."""
+    pos, values, corner = drawn
+    values = values[:n_channels]
     size = (res + 2 * BORDER, res + 2 * BORDER)
     best = float("inf")
     for _ in range(repeats + 1):
@@ -76,6 +78,7 @@ def main(argv=None) -> int:
     if len(set(args.counts)) < 2:
         parser.error("--counts needs at least two different sample counts for the fit")
     mi.set_variant(args.variant)
+    drawn = {c: samples(args.res, c, max(args.channels)) for c in args.counts}
     rows = []
     print(f"splat_groups alone, {args.res} x {args.res}, CPU ns ({args.variant}):")
     print("| filter | channels | " + " | ".join(f"{c} a pixel, a sample" for c in args.counts)
@@ -84,8 +87,9 @@ def main(argv=None) -> int:
     for name in args.filters:
         rfilter = mi.load_dict({"type": name})
         for n_channels in args.channels:
-            per_sample = [splat_seconds(args.res, c, n_channels, rfilter, args.repeats)
-                          / (args.res ** 2 * c) * 1e9 for c in args.counts]
+            per_sample = [splat_seconds(args.res, c, drawn[c], n_channels, rfilter,
+                                        args.repeats) / (args.res ** 2 * c) * 1e9
+                          for c in args.counts]
             b, a = np.polyfit(1.0 / np.array(args.counts), per_sample, 1)
             rows.append({"filter": name, "channels": n_channels, "counts": args.counts,
                          "ns_per_sample": [round(t, 1) for t in per_sample],
