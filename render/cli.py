@@ -16,6 +16,7 @@ import sys
 from .adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD
 from .estimators import ESTIMATORS
 from .experiments import scenes
+from .interrupt import interrupted
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -166,12 +167,12 @@ def main(argv: list[str] | None = None) -> int:
         summary = experiment(args.scene, res=args.res, max_spp=args.spp,
                              threshold=args.threshold, min_spp=args.min_spp,
                              estimator=args.estimator, seed=args.seed, out=args.out)
-    except (ValueError, TypeError, RuntimeError, OSError) as exc:
+    except (KeyboardInterrupt, ValueError, TypeError, RuntimeError, OSError) as exc:
+        if interrupted(exc):  # also the RuntimeError of a Ctrl-C inside mi.render
+            print("interrupted; finished files are complete, nothing half-written is left",
+                  file=sys.stderr)
+            return 130
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted; finished files are complete, nothing half-written is left",
-              file=sys.stderr)
-        return 130
     print(table(summary), end="")
     return 0

@@ -61,6 +61,7 @@ from tqdm import tqdm
 
 from .. import images
 from ..adaptive import check_levels
+from ..interrupt import interrupted
 from . import scenes
 from .common import (SAMPLERS, markdown_table, prepare_output, reference, reference_path,
                      sampler_plugin, score, unavailable_samplers)
@@ -683,6 +684,8 @@ def _drive(todo: dict[str, Job], out: Path, store: Store, code: str, *, cluster:
                     try:
                         row = fut.result()
                     except Exception as exc:  # the job's own error, or a lost worker's
+                        if interrupted(exc):  # Ctrl-C inside mi.render: stop, file nothing
+                            raise KeyboardInterrupt from exc
                         store.fail(key, todo[key], attempt, f"{type(exc).__name__}: {exc}")
                         if attempt < retries:
                             submit(key, attempt + 1)

@@ -237,6 +237,33 @@ def test_failed_job_is_recorded_and_retried(tmp_path, monkeypatch):
         store.close()
 
 
+def test_interrupt_inside_a_job_stops_the_inline_sweep(tmp_path, monkeypatch):
+    """Ctrl-C while the second job renders (a RuntimeError from KeyboardInterrupt, as Dr.Jit
+    hands it back): the sweep stops with KeyboardInterrupt, the first row is kept, and the job
+    is not filed as failed (a rerun runs it)."""
+    real, calls = sweep.run_job, []
+
+    def interrupted_second(job, key, *args):
+        calls.append(key)
+        if len(calls) == 2:
+            raise RuntimeError("error while performing a custom operation"
+                               ) from KeyboardInterrupt()
+        return real(job, key, *args)
+
+    monkeypatch.setattr(sweep, "run_job", interrupted_second)
+    config = sweep.parse_config({**CONFIG, "seeds": [0], "adaptive": {},
+                                 "uniform": {"samplers": ["independent"], "spp": [4, 16]}})
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run(config, tmp_path, progress=False)
+    assert len(calls) == 2 and len(_stored(tmp_path)) == 1
+    store = sweep.Store(tmp_path / sweep.STORE_NAME)
+    try:
+        assert store.failures() == []
+    finally:
+        store.close()
+    assert len(sweep.run(config, tmp_path, progress=False)) == 2 and len(calls) == 3
+
+
 # --- the runners -----------------------------------------------------------------------
 
 def test_worker_with_other_code_or_scene_refuses(embedded, tmp_path):
