@@ -11,8 +11,8 @@ Two strategies:
 - a uniform grid (counting sort by cell) over the G axes that have at least 3 cells of side
   >= d_max: each sample's row from the 3**G cells around its own, whose candidates are
   gathered once per cell and tested by every sample of the cell in one vectorized loop; each
-  row is written by one thread, no symmetric writes (small sets: :func:`set_graph` tests each
-  pair once instead);
+  row is written by one thread, no symmetric writes (one set at a time, :func:`set_rows`
+  tests each pair once and writes both rows, placed beforehand);
 - when no axis has 3 cells (few samples, so that d_max is a large part of the box), a
   sweep along the first axis: sort each set by x_0 and test only pairs whose x_0 differ by at
   most d_max (circularly when tiling).
@@ -33,7 +33,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .neighbors_tree import add_axis_squares, mirror_pairs, tree_graph
+from .neighbors_tree import add_axis_squares, add_pair, tree_graph
 
 #: Above this many dimensions every graph comes from the k-d tree (:mod:`.neighbors_tree`):
 #: the grid's cells no longer follow the d_max ball there (docs/benchmarks.md).
@@ -733,7 +733,7 @@ def _forward_offsets(g):
 @njit(cache=True, inline="always")
 def _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_hi):
     """The runs of samples that the samples of cell c meet besides their own cell (see
-    :func:`_half_grid_pairs`) into run_lo/run_hi; returns their number."""
+    :func:`_grid_rows_once`) into run_lo/run_hi; returns their number."""
     g = ncell.shape[0]
     last = ncell[g - 1]
     rest = c
@@ -763,42 +763,78 @@ def _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_
     return runs
 
 
-@njit(cache=True)
-def _cell_pairs(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, alpha, scale,
-                half_ptr, half_nbr, half_q, d2, pos):
-    """The pairs of :func:`_half_grid_pairs` found from the samples p0..p1-1 of one cell,
-    stored from ``pos`` on (room for every test); returns the new ``pos``. Its own function:
-    with the buffers fixed here, numba keeps the inner loop tight."""
+@njit(cache=True, inline="always")
+def _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, d2):
+    """The samples within d_max that sample p meets (the later ones of its cell, up to p1,
+    then the runs of :func:`_forward_runs`): their rows into ``cand``, their squared
+    distances into ``d2``; returns their number."""
     period0, period1, period2 = period[0], period[1], period[2]
-    for p in range(p0, p1):
-        # Each test stores its candidate and keeps it iff it hits (branch-free: a third hit,
-        # at random); p's coordinates in locals, since the stores could alias them.
-        x0, x1, x2 = x3[0, p], x3[1, p], x3[2, p]
-        first = pos
-        for r in range(-1, runs):
-            q0, q1 = (p + 1, p1) if r < 0 else (run_lo[r], run_hi[r])
-            for j in range(q0, q1):
-                t0 = abs(x0 - x3[0, j])
-                t0 = min(t0, period0 - t0)
-                t1 = abs(x1 - x3[1, j])
-                t1 = min(t1, period1 - t1)
-                t2 = abs(x2 - x3[2, j])
-                t2 = min(t2, period2 - t2)
-                dd = t0 * t0 + t1 * t1 + t2 * t2
-                half_nbr[pos] = j
-                d2[pos - first] = dd
-                pos += dd <= d2_max
-        for h in range(pos - first):
-            half_q[first + h] = quantized_default_weight(math.sqrt(d2[h]), d_max, d_min,
-                                                         alpha, scale)
-        half_ptr[p + 1] = pos
-    return pos
+    # Each test stores its candidate and keeps it iff it hits (branch-free: a third hit, at
+    # random); p's coordinates in locals, since the stores could alias them.
+    x0, x1, x2 = x3[0, p], x3[1, p], x3[2, p]
+    h = 0
+    for r in range(-1, runs):
+        q0, q1 = (p + 1, p1) if r < 0 else (run_lo[r], run_hi[r])
+        for j in range(q0, q1):
+            t0 = abs(x0 - x3[0, j])
+            t0 = min(t0, period0 - t0)
+            t1 = abs(x1 - x3[1, j])
+            t1 = min(t1, period1 - t1)
+            t2 = abs(x2 - x3[2, j])
+            t2 = min(t2, period2 - t2)
+            dd = t0 * t0 + t1 * t1 + t2 * t2
+            cand[h] = j
+            d2[h] = dd
+            h += dd <= d2_max
+    return h
 
 
 @njit(cache=True)
-def _half_grid_pairs(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling):
-    """Every unordered pair within d_max of one set sorted by cell, once, with its quantized
-    default weight: ``(half_ptr, half_nbr, half_q)``, row p listing the pairs found from p.
+def _cell_rows(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, alpha, scale,
+               fill, nbr, q, cand, d2):
+    """The pairs of :func:`_grid_rows_once` found from the samples p0..p1-1 of one cell,
+    each written into both its rows at ``fill`` (advanced)."""
+    for p in range(p0, p1):
+        h = _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, d2)
+        at = fill[p]  # in a local: the stores of add_pair could alias fill[p]
+        for k in range(h):
+            w = quantized_default_weight(math.sqrt(d2[k]), d_max, d_min, alpha, scale)
+            at = add_pair(p, cand[k], w, at, fill, nbr, q)
+        fill[p] = at
+
+
+@njit(cache=True)
+def _stencil(ncell):
+    """What a forward traversal of the grid needs: ``(stride, prefixes, run_lo, run_hi,
+    coord)``, the row-major strides, :func:`_forward_offsets` of the leading axes and the
+    buffers of :func:`_forward_runs`."""
+    g = ncell.shape[0]
+    stride = np.empty(g, np.int64)
+    acc_stride = 1
+    for a in range(g - 1, -1, -1):
+        stride[a] = acc_stride
+        acc_stride *= ncell[a]
+    prefixes = _forward_offsets(g - 1)
+    run_lo = np.empty(2 * prefixes.shape[0] + 1, np.int64)
+    run_hi = np.empty(2 * prefixes.shape[0] + 1, np.int64)
+    return stride, prefixes, run_lo, run_hi, np.empty(g, np.int64)
+
+
+@njit(cache=True, inline="always")
+def _tests(p0, p1, runs, run_lo, run_hi):
+    """How many samples a sample of cell p0..p1-1 tests at most (:func:`_hits`)."""
+    width = p1 - p0
+    for r in range(runs):
+        width += run_hi[r] - run_lo[r]
+    return width
+
+
+@njit(cache=True)
+def _grid_rows_once(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling, fill,
+                    nbr, q):
+    """Every unordered pair within d_max of one set sorted by cell, tested once and written
+    into both its rows with its quantized default weight: row p's edges go to ``nbr``/``q``
+    from ``fill[p]`` on, which ends at the row's end (room must be there). Serial.
 
     ``x3`` (3, s): the coordinates transposed, axes beyond D zero; ``period`` (3,): the
     tiling period per axis, inf where not tiling and beyond D, so that ``min(t, L - t)`` is
@@ -809,52 +845,115 @@ def _half_grid_pairs(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scal
     the next cell on the last axis, and, for every offset of the other axes that is
     lexicographically positive (:func:`_forward_offsets`), the run of cells -1..1 on the last
     axis: each pair of neighbouring cells from one end only, so each distance and weight is
-    computed once. Serial; the buffers grow as needed."""
-    n = x3.shape[1]
-    g = ncell.shape[0]
-    stride = np.empty(g, np.int64)
-    acc_stride = 1
-    for a in range(g - 1, -1, -1):
-        stride[a] = acc_stride
-        acc_stride *= ncell[a]
-    prefixes = _forward_offsets(g - 1)
-    run_lo = np.empty(2 * prefixes.shape[0] + 1, np.int64)
-    run_hi = np.empty(2 * prefixes.shape[0] + 1, np.int64)
-    coord = np.empty(g, np.int64)
-    half_ptr = np.zeros(n + 1, np.int64)
-    cap = 16 * n + 64
-    half_nbr = np.empty(cap, np.int32)
-    half_q = np.empty(cap, np.int32)
-    d2 = np.empty(64)  # one row's tests
-    pos = 0
+    computed once."""
+    stride, prefixes, run_lo, run_hi, coord = _stencil(ncell)
+    cand = np.empty(64, np.int64)
+    d2 = np.empty(64)
     for c in range(start.shape[0] - 1):
         p0, p1 = start[c], start[c + 1]
         if p0 == p1:
             continue
         runs = _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_hi)
-        width = p1 - p0
-        for r in range(runs):
-            width += run_hi[r] - run_lo[r]
+        width = _tests(p0, p1, runs, run_lo, run_hi)
         if width > d2.shape[0]:
+            cand = np.empty(2 * width, np.int64)
             d2 = np.empty(2 * width)
-        if pos + (p1 - p0) * width > cap:
-            cap = max(2 * cap, pos + (p1 - p0) * width)
-            grown_nbr = np.empty(cap, np.int32)
-            grown_q = np.empty(cap, np.int32)
-            grown_nbr[:pos] = half_nbr[:pos]
-            grown_q[:pos] = half_q[:pos]
-            half_nbr, half_q = grown_nbr, grown_q
-        pos = _cell_pairs(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, alpha,
-                          scale, half_ptr, half_nbr, half_q, d2, pos)
-    return half_ptr, half_nbr[:pos], half_q[:pos]
+        _cell_rows(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, alpha, scale,
+                   fill, nbr, q, cand, d2)
+
+
+@njit(cache=True)
+def _block_capacity(start, ncell, tiling):
+    """Per sorted sample, the samples of the 3**G cells around its own but itself: a bound on
+    its number of neighbours (cells of side >= d_max, at least 3 a gridded axis, so the
+    block's cells are distinct also when wrapping). Box sums of the cell counts, one axis at
+    a time."""
+    cells = start.shape[0] - 1
+    block = np.empty(cells, np.int64)
+    for c in range(cells):
+        block[c] = start[c + 1] - start[c]
+    stride = 1
+    for a in range(ncell.shape[0] - 1, -1, -1):
+        k_n = ncell[a]
+        summed = block.copy()
+        for c in range(cells):
+            k = (c // stride) % k_n
+            for step in (-1, 1):
+                t = k + step
+                if t < 0 or t >= k_n:
+                    if not tiling:
+                        continue
+                    t = t + k_n if t < 0 else t - k_n
+                summed[c] += block[c + (t - k) * stride]
+        block = summed
+        stride *= k_n
+    capacity = np.empty(start[cells], np.int64)
+    for c in range(cells):
+        for p in range(start[c], start[c + 1]):
+            capacity[p] = block[c] - 1
+    return capacity
+
+
+#: Rows get :func:`_block_capacity` while that is at most this many edges per sample and
+#: block cell (uniform sets reserve 5-10: cells of about d_max hold a few samples); beyond
+#: (clustered sets, whose bound nears s per row) :func:`_grid_rows` counts their degrees.
+_ROOM_PER_CELL = 16
+
+
+@njit(cache=True)
+def _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, axes, ncell):
+    """:func:`set_rows` on the grid of ``axes``/``ncell``."""
+    s = x.shape[0]
+    width = extent[axes] / ncell
+    start, perm, cell_of = _grid_sort(x, s, lo[axes], width, ncell, axes)
+    x3 = np.zeros((3, s))
+    x3[:x.shape[1]] = x[perm].T
+    period = np.full(3, np.inf)
+    if tiling:
+        period[:x.shape[1]] = extent
+    capacity = _block_capacity(start, ncell, tiling)
+    if capacity.sum() > _ROOM_PER_CELL * 3 ** ncell.shape[0] * s:  # the exact degrees
+        nothing = np.empty(0, np.int32)
+        _grid_rows(0, s, x3[:x.shape[1]], cell_of, start, ncell, extent, tiling, d2_max, True,
+                   d_max, d_min, alpha, np.full(1, scale), s, capacity, nothing, nothing,
+                   np.empty(0), 0, 0, np.empty(0, np.int64))
+    first = np.empty(s, np.int64)
+    room = 0
+    for r in range(s):
+        first[r] = room
+        room += capacity[r]
+    nbr = np.empty(room, np.int32)
+    quantized = np.empty(room, np.int32)
+    last = first.copy()
+    _grid_rows_once(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling, last,
+                    nbr, quantized)
+    return perm, first, last, nbr, quantized
+
+
+@njit(cache=True)
+def set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
+    """The graph of one (s, D) set for its elimination, serially, with quantized default
+    weights (``scale``): ``(perm, first, last, nbr, quantized)``, row r (sample ``perm[r]``)
+    holding the edges ``first[r]..last[r]-1`` of ``nbr`` (row numbers) and ``quantized``.
+    In 1D-3D, where :func:`grid_layout` finds axes, the rows are placed before any pair is
+    found (:func:`_block_capacity`, or counted where that bound is large) and each pair is
+    tested once and written into both rows (:func:`_grid_rows_once`); elsewhere the rows
+    of :func:`set_graph`."""
+    axes, ncell = grid_layout(extent, d_max, x.shape[0])
+    if x.shape[1] <= GRID_MAX_DIM and axes.shape[0] > 0:
+        return _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, axes,
+                              ncell)
+    perm, indptr, nbr, quantized = set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha,
+                                             scale, lo)
+    return perm, indptr[:-1], indptr[1:], nbr, quantized
 
 
 @njit(cache=True)
 def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
-    """The graph of one (s, D) set, serially, with quantized default weights (``scale``):
-    ``(perm, indptr, nbr, quantized)`` as from :func:`neighbor_graph` (the grid where
-    :func:`grid_layout` finds axes, else the sweep). In 1D-3D the grid tests each pair once
-    (:func:`_half_grid_pairs`, then :func:`mirror_pairs`); above, the k-d tree."""
+    """The CSR graph of one (s, D) set, serially, with quantized default weights
+    (``scale``): ``(perm, indptr, nbr, quantized)`` as from :func:`neighbor_graph`: the
+    grid's rows of :func:`set_rows` moved together where :func:`grid_layout` finds axes,
+    else the sweep; above 3D the k-d tree."""
     s = x.shape[0]
     scales = np.full(1, scale)
     if x.shape[1] > GRID_MAX_DIM:
@@ -862,17 +961,16 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
                                                      d_min, alpha, scales, 0)
         return perm, indptr, nbr, quantized
     axes, ncell = grid_layout(extent, d_max, s)
-    if axes.shape[0] > 0:  # each pair once
-        width = extent[axes] / ncell
-        start, perm, _ = _grid_sort(x, s, lo[axes], width, ncell, axes)
-        x3 = np.zeros((3, s))
-        x3[:x.shape[1]] = x[perm].T
-        period = np.full(3, np.inf)
-        if tiling:
-            period[:x.shape[1]] = extent
-        indptr, nbr, quantized = mirror_pairs(*_half_grid_pairs(
-            x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling))
-        return perm, indptr, nbr, quantized
+    if axes.shape[0] > 0:
+        perm, first, last, nbr, quantized = _grid_set_rows(x, extent, tiling, d_max, d2_max,
+                                                           d_min, alpha, scale, lo, axes, ncell)
+        indptr = np.zeros(s + 1, np.int64)
+        for r in range(s):  # each row starts at or after its compacted place: move left
+            size = last[r] - first[r]
+            move_left(nbr, first[r], indptr[r], size)
+            move_left(quantized, first[r], indptr[r], size)
+            indptr[r + 1] = indptr[r] + size
+        return perm, indptr, nbr[:indptr[s]], quantized[:indptr[s]]
     key = x[:, 0] - lo[0]
     perm = np.argsort(key, kind="mergesort")
     key0 = key[perm]

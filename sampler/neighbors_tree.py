@@ -520,16 +520,22 @@ def mirror_pairs(half_ptr, half_nbr, half_w):
     w = np.empty(indptr[n], half_w.dtype)
     fill = indptr[:-1].copy()
     for p in range(n):
-        at = fill[p]  # in a local: the stores below could alias fill[p]
+        at = fill[p]  # in a local: the stores of add_pair could alias fill[p]
         for t in range(half_ptr[p], half_ptr[p + 1]):
-            j = half_nbr[t]
-            v = half_w[t]
-            nbr[at] = j
-            w[at] = v
-            at += 1
-            back = fill[j]
-            nbr[back] = p
-            w[back] = v
-            fill[j] = back + 1
+            at = add_pair(p, half_nbr[t], half_w[t], at, fill, nbr, w)
         fill[p] = at  # a later row's pair (p' > p, q = p) goes after row p's own
     return indptr, nbr, w
+
+
+@njit(cache=True, inline="always")
+def add_pair(p, j, v, at, fill, nbr, w):
+    """Pair (p, j) of value ``v`` into row p at ``at`` and into row j at ``fill[j]``
+    (advanced); returns ``at + 1``. The one symmetric write of every graph that lists each
+    pair once."""
+    nbr[at] = j
+    w[at] = v
+    back = fill[j]
+    nbr[back] = p
+    w[back] = v
+    fill[j] = back + 1
+    return at + 1

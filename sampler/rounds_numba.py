@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import (move_left, neighbor_row, quantized_pair_weight, set_graph,
+from .neighbors import (move_left, neighbor_row, quantized_pair_weight, set_graph, set_rows,
                         stable_offsets)
 
 # Rounds with fewer active samples test them serially: a parallel launch costs more than
@@ -607,10 +607,11 @@ def _first(values, lo, hi, value):
 
 
 @njit(cache=True)
-def sequential(indptr, nbr, q, key, count, bits, order):
-    """The paper's Figure 2 on one set's graph: ``count`` times, remove the live row of
-    largest key and subtract its contributions ``q[e] << bits`` from its live neighbours'
-    keys (symmetric weights: row r's edge e to nbr[e] is also what r contributes to it).
+def sequential(first, last, nbr, q, key, count, bits, order):
+    """The paper's Figure 2 on one set's graph (row r's edges at ``first[r]..last[r]-1``):
+    ``count`` times, remove the live row of largest key and subtract its contributions
+    ``q[e] << bits`` from its live neighbours' keys (symmetric weights: row r's edge e to
+    nbr[e] is also what r contributes to it).
     ``key`` (the rows' initial keys, unique and >= 0) is consumed: -1 once removed;
     ``order[:count]`` gets the removed rows in order: the removals of :func:`rounds`.
 
@@ -636,13 +637,56 @@ def sequential(indptr, nbr, q, key, count, bits, order):
         order[c] = p
         key[p] = -1
         top[b] = _block_max(key, b, shift)
-        for e in range(indptr[p], indptr[p + 1]):
+        for e in range(first[p], last[p]):
             i = nbr[e]
             k = key[i]
             if k >= 0:
                 key[i] = k - (np.int64(q[e]) << bits)
                 if top[i >> shift] == k:
                     top[i >> shift] = _block_max(key, i >> shift, shift)
+
+
+@njit(cache=True)
+def _fits(first, last, bits):
+    """:func:`keys_fit` of one set's rows."""
+    degree = 0
+    for r in range(first.shape[0]):
+        degree = max(degree, last[r] - first[r])
+    return degree < 2 ** (62 - 30 - bits)
+
+
+@njit(cache=True)
+def _sequential_stage(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, count):
+    """The ``count`` removals of one stage of one set by :func:`sequential`, as sample
+    numbers in order of removal, and whether the keys fit (else the order is empty)."""
+    s = x.shape[0]
+    perm, first, last, nbr, q = set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale,
+                                         lo)
+    bits = _bits(s)
+    if not _fits(first, last, bits):
+        return np.empty(0, np.int64), False
+    key = np.empty(s, np.int64)
+    for r in range(s):
+        acc = 0
+        for e in range(first[r], last[r]):
+            acc += q[e]
+        key[r] = (acc << bits) | (s - 1 - perm[r])
+    order = np.empty(count, np.int64)
+    sequential(first, last, nbr, q, key, count, bits, order)
+    return perm[order], True
+
+
+@njit(cache=True)
+def _rounds_stage(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, count):
+    """:func:`_sequential_stage` by :func:`rounds` (serially), for large sets."""
+    s = x.shape[0]
+    perm, indptr, nbr, q = set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo)
+    bits = _bits(s)
+    if not _fits(indptr[:-1], indptr[1:], bits):
+        return np.empty(0, np.int64), False
+    key = np.empty(s, np.int64)
+    key[perm] = rounds(indptr, nbr, q, q, perm, s, count, bits, 0)
+    return np.argsort(-key)[:count], True  # unique keys: the sequential order
 
 
 @njit(cache=True)
@@ -668,29 +712,15 @@ def set_schedule(x, targets, d_maxs, d2_maxs, d_min, alpha, scale, tiling, lo, e
             for ax in range(x.shape[1]):
                 box_lo[ax] = coords[:, ax].min()
                 box[ax] = coords[:, ax].max() - box_lo[ax]
-        perm, indptr, nbr, q = set_graph(coords, box, tiling, d_maxs[t], d2_maxs[t], d_min, alpha,
-                                         scale, box_lo)
-        bits = _bits(s)
-        max_degree = 0
-        for r in range(s):
-            max_degree = max(max_degree, indptr[r + 1] - indptr[r])
-        if max_degree >= 2 ** (62 - 30 - bits):
-            return False
         count = s - targets[t]
         if s <= _SEQUENTIAL_MAX:
-            key = np.empty(s, np.int64)
-            for r in range(s):
-                acc = 0
-                for e in range(indptr[r], indptr[r + 1]):
-                    acc += q[e]
-                key[r] = (acc << bits) | (s - 1 - perm[r])
-            order = np.empty(count, np.int64)
-            sequential(indptr, nbr, q, key, count, bits, order)
-            order = perm[order]
+            order, fit = _sequential_stage(coords, box, tiling, d_maxs[t], d2_maxs[t], d_min,
+                                           alpha, scale, box_lo, count)
         else:
-            key = np.empty(s, np.int64)
-            key[perm] = rounds(indptr, nbr, q, q, perm, s, count, bits, 0)
-            order = np.argsort(-key)[:count]  # unique keys: the sequential order
+            order, fit = _rounds_stage(coords, box, tiling, d_maxs[t], d2_maxs[t], d_min, alpha,
+                                       scale, box_lo, count)
+        if not fit:
+            return False
         kept = np.ones(s, np.bool_)
         kept[order] = False
         if t > 0:

@@ -40,6 +40,10 @@ BENCH_CASES = {
     "batch": ("4096 progressive 2D sets, 64 from 320", 2, 64, 320, 4096, True, True, 3, 0.5,
               None),
 }
+#: Samples per set of the warm-up before a case's timed runs, a smaller copy of the case
+#: (same sets, same ratio n / M): above the elimination's one-call limit (16384 samples), so
+#: that a large case loads the kernels it runs, and only those.
+WARM_M = 20_000
 QUICK_CASES = {
     "2d-100k": ("2D tiled, N = 10K from 30K (quick)", 2, 10_000, 30_000, 0, True, False, 2,
                 None, None),
@@ -58,8 +62,9 @@ def bench_case(dims, n, m, sets, tiling, progressive, repeats, seed=0) -> dict:
 
     rng = np.random.default_rng(seed)
     shape = (sets, m, dims) if sets else (m, dims)
-    eliminate(rng.random(shape[:-2] + (min(m, 2000), dims)), max(1, min(n, 500)),
-              tiling=tiling, progressive=progressive)  # compile / load the kernels
+    warm_m = min(m, WARM_M)  # compile / load the kernels of the case's own path
+    eliminate(rng.random(shape[:-2] + (warm_m, dims)), max(1, n * warm_m // m), tiling=tiling,
+              progressive=progressive)
     points = rng.random(shape)
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     times = []

@@ -52,6 +52,8 @@ def test_the_compiled_schedule_checks_that_keys_fit(monkeypatch):
     # The kernels' Python bodies, so that the key bits can be replaced (40 bits leave room for
     # no neighbour at all).
     monkeypatch.setattr(rounds_numba, "_bits", rounds_numba.njit(lambda set_size: 40))
+    for stage in ("_sequential_stage", "_rounds_stage"):
+        monkeypatch.setattr(rounds_numba, stage, getattr(rounds_numba, stage).py_func)
     for module in (elimination, rounds_numba):
         monkeypatch.setattr(module, "set_schedule", rounds_numba.set_schedule.py_func)
     monkeypatch.setattr(elimination, "eliminate_sets", rounds_numba.eliminate_sets.py_func)
