@@ -33,7 +33,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .neighbors_tree import add_axis_squares, add_pair, tree_graph
+from .neighbors_tree import add_axis_squares, add_pair, mirror_pairs, tree_graph
 
 #: Above this many dimensions every graph comes from the k-d tree (:mod:`.neighbors_tree`):
 #: the grid's cells no longer follow the d_max ball there (docs/benchmarks.md).
@@ -764,10 +764,10 @@ def _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_
 
 
 @njit(cache=True, inline="always")
-def _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, d2):
+def _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, at, d2):
     """The samples within d_max that sample p meets (the later ones of its cell, up to p1,
-    then the runs of :func:`_forward_runs`): their rows into ``cand``, their squared
-    distances into ``d2``; returns their number."""
+    then the runs of :func:`_forward_runs`): their rows into ``cand`` from ``at`` on, their
+    squared distances into ``d2``; returns their number."""
     period0, period1, period2 = period[0], period[1], period[2]
     # Each test stores its candidate and keeps it iff it hits (branch-free: a third hit, at
     # random); p's coordinates in locals, since the stores could alias them.
@@ -783,10 +783,25 @@ def _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, d2):
             t2 = abs(x2 - x3[2, j])
             t2 = min(t2, period2 - t2)
             dd = t0 * t0 + t1 * t1 + t2 * t2
-            cand[h] = j
+            cand[at + h] = j
             d2[h] = dd
             h += dd <= d2_max
     return h
+
+
+@njit(cache=True)
+def _cell_pairs(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, alpha, scale,
+                half_ptr, half_nbr, half_q, d2, pos):
+    """The pairs of :func:`_half_grid_pairs` found from the samples p0..p1-1 of one cell,
+    stored from ``pos`` on (room for every test); returns the new ``pos``."""
+    for p in range(p0, p1):
+        h = _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, half_nbr, pos, d2)
+        for k in range(h):
+            half_q[pos + k] = quantized_default_weight(math.sqrt(d2[k]), d_max, d_min, alpha,
+                                                       scale)
+        pos += h
+        half_ptr[p + 1] = pos
+    return pos
 
 
 @njit(cache=True)
@@ -795,7 +810,7 @@ def _cell_rows(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, a
     """The pairs of :func:`_grid_rows_once` found from the samples p0..p1-1 of one cell,
     each written into both its rows at ``fill`` (advanced)."""
     for p in range(p0, p1):
-        h = _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, d2)
+        h = _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, 0, d2)
         at = fill[p]  # in a local: the stores of add_pair could alias fill[p]
         for k in range(h):
             w = quantized_default_weight(math.sqrt(d2[k]), d_max, d_min, alpha, scale)
@@ -821,12 +836,48 @@ def _stencil(ncell):
 
 
 @njit(cache=True, inline="always")
-def _tests(p0, p1, runs, run_lo, run_hi):
-    """How many samples a sample of cell p0..p1-1 tests at most (:func:`_hits`)."""
-    width = p1 - p0
+def _cell_stencil(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_hi):
+    """Cell c of a forward traversal: ``(p0, p1, runs, tests)``, its samples p0..p1-1, the
+    number of runs of :func:`_forward_runs` and how many samples one of them tests at most
+    (:func:`_hits`)."""
+    p0, p1 = start[c], start[c + 1]
+    runs = _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_hi)
+    tests = p1 - p0
     for r in range(runs):
-        width += run_hi[r] - run_lo[r]
-    return width
+        tests += run_hi[r] - run_lo[r]
+    return p0, p1, runs, tests
+
+
+@njit(cache=True)
+def _half_grid_pairs(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling):
+    """The pairs of :func:`_grid_rows_once` listed once, each in the row it is found from:
+    ``(half_ptr, half_nbr, half_q)`` (for :func:`mirror_pairs`; the buffers grow as
+    needed). Where a row's room would be many times its edges (3D, clustered sets)."""
+    n = x3.shape[1]
+    stride, prefixes, run_lo, run_hi, coord = _stencil(ncell)
+    half_ptr = np.zeros(n + 1, np.int64)
+    cap = 16 * n + 64
+    half_nbr = np.empty(cap, np.int32)
+    half_q = np.empty(cap, np.int32)
+    d2 = np.empty(64)  # one row's tests
+    pos = 0
+    for c in range(start.shape[0] - 1):
+        if start[c] == start[c + 1]:
+            continue
+        p0, p1, runs, tests = _cell_stencil(c, start, ncell, tiling, prefixes, coord, stride,
+                                            run_lo, run_hi)
+        if tests > d2.shape[0]:
+            d2 = np.empty(2 * tests)
+        if pos + (p1 - p0) * tests > cap:
+            cap = max(2 * cap, pos + (p1 - p0) * tests)
+            grown_nbr = np.empty(cap, np.int32)
+            grown_q = np.empty(cap, np.int32)
+            grown_nbr[:pos] = half_nbr[:pos]
+            grown_q[:pos] = half_q[:pos]
+            half_nbr, half_q = grown_nbr, grown_q
+        pos = _cell_pairs(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, alpha,
+                          scale, half_ptr, half_nbr, half_q, d2, pos)
+    return half_ptr, half_nbr[:pos], half_q[:pos]
 
 
 @njit(cache=True)
@@ -850,14 +901,13 @@ def _grid_rows_once(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale
     cand = np.empty(64, np.int64)
     d2 = np.empty(64)
     for c in range(start.shape[0] - 1):
-        p0, p1 = start[c], start[c + 1]
-        if p0 == p1:
+        if start[c] == start[c + 1]:
             continue
-        runs = _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_hi)
-        width = _tests(p0, p1, runs, run_lo, run_hi)
-        if width > d2.shape[0]:
-            cand = np.empty(2 * width, np.int64)
-            d2 = np.empty(2 * width)
+        p0, p1, runs, tests = _cell_stencil(c, start, ncell, tiling, prefixes, coord, stride,
+                                            run_lo, run_hi)
+        if tests > d2.shape[0]:
+            cand = np.empty(2 * tests, np.int64)
+            d2 = np.empty(2 * tests)
         _cell_rows(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, alpha, scale,
                    fill, nbr, q, cand, d2)
 
@@ -894,9 +944,11 @@ def _block_capacity(start, ncell, tiling):
     return capacity
 
 
-#: Rows get :func:`_block_capacity` while that is at most this many edges per sample and
-#: block cell (uniform sets reserve 5-10: cells of about d_max hold a few samples); beyond
-#: (clustered sets, whose bound nears s per row) :func:`_grid_rows` counts their degrees.
+#: In 1D and 2D rows get :func:`_block_capacity` while that is at most this many edges per
+#: sample and block cell (uniform sets reserve 5-10: cells of about d_max hold a few
+#: samples); beyond (clustered sets, whose bound nears s per row), and in 3D, where the 27
+#: cells hold 6.4 times the d_max ball (arrays of that size cost more in page faults and
+#: cache misses than the mirror saves), the pairs are listed once and mirrored.
 _ROOM_PER_CELL = 16
 
 
@@ -905,18 +957,17 @@ def _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ax
     """:func:`set_rows` on the grid of ``axes``/``ncell``."""
     s = x.shape[0]
     width = extent[axes] / ncell
-    start, perm, cell_of = _grid_sort(x, s, lo[axes], width, ncell, axes)
+    start, perm, _ = _grid_sort(x, s, lo[axes], width, ncell, axes)
     x3 = np.zeros((3, s))
     x3[:x.shape[1]] = x[perm].T
     period = np.full(3, np.inf)
     if tiling:
         period[:x.shape[1]] = extent
     capacity = _block_capacity(start, ncell, tiling)
-    if capacity.sum() > _ROOM_PER_CELL * 3 ** ncell.shape[0] * s:  # the exact degrees
-        nothing = np.empty(0, np.int32)
-        _grid_rows(0, s, x3[:x.shape[1]], cell_of, start, ncell, extent, tiling, d2_max, True,
-                   d_max, d_min, alpha, np.full(1, scale), s, capacity, nothing, nothing,
-                   np.empty(0), 0, 0, np.empty(0, np.int64))
+    if ncell.shape[0] == 3 or capacity.sum() > _ROOM_PER_CELL * 3 ** ncell.shape[0] * s:
+        indptr, nbr, quantized = mirror_pairs(*_half_grid_pairs(
+            x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling))
+        return perm, indptr[:-1], indptr[1:], nbr, quantized
     first = np.empty(s, np.int64)
     room = 0
     for r in range(s):
@@ -935,10 +986,11 @@ def set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     """The graph of one (s, D) set for its elimination, serially, with quantized default
     weights (``scale``): ``(perm, first, last, nbr, quantized)``, row r (sample ``perm[r]``)
     holding the edges ``first[r]..last[r]-1`` of ``nbr`` (row numbers) and ``quantized``.
-    In 1D-3D, where :func:`grid_layout` finds axes, the rows are placed before any pair is
-    found (:func:`_block_capacity`, or counted where that bound is large) and each pair is
-    tested once and written into both rows (:func:`_grid_rows_once`); elsewhere the rows
-    of :func:`set_graph`."""
+    Where :func:`grid_layout` finds axes, each pair is tested once: in 1D and 2D the rows
+    are placed before any pair is found (:func:`_block_capacity`, with room left between
+    them) and every pair is written into both (:func:`_grid_rows_once`); in 3D and where
+    that room would be large the pairs are listed once and mirrored (:data:`_ROOM_PER_CELL`).
+    Elsewhere the rows of :func:`set_graph`."""
     axes, ncell = grid_layout(extent, d_max, x.shape[0])
     if x.shape[1] <= GRID_MAX_DIM and axes.shape[0] > 0:
         return _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, axes,

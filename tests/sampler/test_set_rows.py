@@ -51,8 +51,10 @@ def test_rows_hold_the_grid_graph(dim, m, tiling):
     """Catches a block bound that misses a wrapped or clipped neighbour cell (a row then
     overflows into the next), a pair written into one row only, a wrong weight."""
     x = np.random.default_rng(dim * 10_000 + m).random((m, dim))
-    edges, _, _ = _check(x, max(1, m // 5), tiling)
+    edges, first, last = _check(x, max(1, m // 5), tiling)
     assert m < 64 or edges > 0
+    if dim == 3:  # the 27 cells would reserve 6.4 times the edges: listed once and mirrored
+        assert np.array_equal(first[1:], last[:-1])
 
 
 @pytest.mark.parametrize("tiling", [True, False])
