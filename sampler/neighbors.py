@@ -839,8 +839,10 @@ def _stencil(ncell):
 def _cell_stencil(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_hi):
     """Cell c of a forward traversal: ``(p0, p1, runs, tests)``, its samples p0..p1-1, the
     number of runs of :func:`_forward_runs` and how many samples one of them tests at most
-    (:func:`_hits`)."""
+    (:func:`_hits`); no runs for an empty cell."""
     p0, p1 = start[c], start[c + 1]
+    if p0 == p1:
+        return p0, p1, 0, 0
     runs = _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_hi)
     tests = p1 - p0
     for r in range(runs):
@@ -862,8 +864,6 @@ def _half_grid_pairs(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scal
     d2 = np.empty(64)  # one row's tests
     pos = 0
     for c in range(start.shape[0] - 1):
-        if start[c] == start[c + 1]:
-            continue
         p0, p1, runs, tests = _cell_stencil(c, start, ncell, tiling, prefixes, coord, stride,
                                             run_lo, run_hi)
         if tests > d2.shape[0]:
@@ -901,8 +901,6 @@ def _grid_rows_once(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale
     cand = np.empty(64, np.int64)
     d2 = np.empty(64)
     for c in range(start.shape[0] - 1):
-        if start[c] == start[c + 1]:
-            continue
         p0, p1, runs, tests = _cell_stencil(c, start, ncell, tiling, prefixes, coord, stride,
                                             run_lo, run_hi)
         if tests > d2.shape[0]:
