@@ -764,15 +764,15 @@ def _forward_runs(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_
 
 
 @njit(cache=True, inline="always")
-def _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, at, d2):
+def _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, pos, d2):
     """The samples within d_max that sample p meets (the later ones of its cell, up to p1,
-    then the runs of :func:`_forward_runs`): their rows into ``cand`` from ``at`` on, their
-    squared distances into ``d2``; returns their number."""
+    then the runs of :func:`_forward_runs`): their rows into ``cand`` from ``pos`` on, their
+    squared distances into ``d2`` from 0 on; returns ``pos`` plus their number."""
     period0, period1, period2 = period[0], period[1], period[2]
     # Each test stores its candidate and keeps it iff it hits (branch-free: a third hit, at
     # random); p's coordinates in locals, since the stores could alias them.
     x0, x1, x2 = x3[0, p], x3[1, p], x3[2, p]
-    h = 0
+    first = pos
     for r in range(-1, runs):
         q0, q1 = (p + 1, p1) if r < 0 else (run_lo[r], run_hi[r])
         for j in range(q0, q1):
@@ -783,10 +783,10 @@ def _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, cand, at, d2):
             t2 = abs(x2 - x3[2, j])
             t2 = min(t2, period2 - t2)
             dd = t0 * t0 + t1 * t1 + t2 * t2
-            cand[at + h] = j
-            d2[h] = dd
-            h += dd <= d2_max
-    return h
+            cand[pos] = j
+            d2[pos - first] = dd
+            pos += dd <= d2_max
+    return pos
 
 
 @njit(cache=True)
@@ -795,11 +795,11 @@ def _cell_pairs(p0, p1, runs, run_lo, run_hi, x3, period, d2_max, d_max, d_min, 
     """The pairs of :func:`_half_grid_pairs` found from the samples p0..p1-1 of one cell,
     stored from ``pos`` on (room for every test); returns the new ``pos``."""
     for p in range(p0, p1):
-        h = _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, half_nbr, pos, d2)
-        for k in range(h):
-            half_q[pos + k] = quantized_default_weight(math.sqrt(d2[k]), d_max, d_min, alpha,
-                                                       scale)
-        pos += h
+        first = pos
+        pos = _hits(p, p1, runs, run_lo, run_hi, x3, period, d2_max, half_nbr, pos, d2)
+        for h in range(pos - first):
+            half_q[first + h] = quantized_default_weight(math.sqrt(d2[h]), d_max, d_min, alpha,
+                                                         scale)
         half_ptr[p + 1] = pos
     return pos
 
@@ -948,6 +948,11 @@ def _block_capacity(start, ncell, tiling):
 #: cells hold 6.4 times the d_max ball (arrays of that size cost more in page faults and
 #: cache misses than the mirror saves), the pairs are listed once and mirrored.
 _ROOM_PER_CELL = 16
+#: ... and while the room is at most this many entries: two int32 arrays of at most 128 KiB,
+#: below glibc's default mmap threshold. Larger ones are fresh mappings whose page faults
+#: cost more than the mirror saves (a 2D set of 5120: 3.6 or 4.3 ms a progressive call by
+#: the allocator's state, against 3.8 ms mirrored).
+_ROOM_MAX = 32768
 
 
 @njit(cache=True)
@@ -962,7 +967,8 @@ def _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ax
     if tiling:
         period[:x.shape[1]] = extent
     capacity = _block_capacity(start, ncell, tiling)
-    if ncell.shape[0] == 3 or capacity.sum() > _ROOM_PER_CELL * 3 ** ncell.shape[0] * s:
+    if ncell.shape[0] == 3 or capacity.sum() > min(_ROOM_PER_CELL * 3 ** ncell.shape[0] * s,
+                                                   _ROOM_MAX):
         indptr, nbr, quantized = mirror_pairs(*_half_grid_pairs(
             x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling))
         return perm, indptr[:-1], indptr[1:], nbr, quantized
@@ -987,7 +993,8 @@ def set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     Where :func:`grid_layout` finds axes, each pair is tested once: in 1D and 2D the rows
     are placed before any pair is found (:func:`_block_capacity`, with room left between
     them) and every pair is written into both (:func:`_grid_rows_once`); in 3D and where
-    that room would be large the pairs are listed once and mirrored (:data:`_ROOM_PER_CELL`).
+    that room would be large the pairs are listed once and mirrored (:data:`_ROOM_PER_CELL`,
+    :data:`_ROOM_MAX`).
     Elsewhere the rows of :func:`set_graph`."""
     axes, ncell = grid_layout(extent, d_max, x.shape[0])
     if x.shape[1] <= GRID_MAX_DIM and axes.shape[0] > 0:

@@ -76,5 +76,7 @@ def test_clustered_set_falls_back_to_the_exact_rows():
     x[::2] = 0.5 + 1e-4 * rng.random((450, 2))
     _, first, last = _check(x, 180, True)
     assert np.array_equal(first[1:], last[:-1])
-    _, first, last = _check(rng.random((900, 2)), 180, True)
+    _, first, last = _check(rng.random((320, 2)), 64, True)
     assert np.any(first[1:] > last[:-1])  # uniform: the reserved rows, with room left
+    _, first, last = _check(rng.random((5120, 2)), 1024, True)
+    assert np.array_equal(first[1:], last[:-1])  # a room of ~280K entries: mirrored
