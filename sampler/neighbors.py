@@ -854,7 +854,8 @@ def _cell_stencil(c, start, ncell, tiling, prefixes, coord, stride, run_lo, run_
 def _half_grid_pairs(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling):
     """The pairs of :func:`_grid_rows_once` listed once, each in the row it is found from:
     ``(half_ptr, half_nbr, half_q)`` (for :func:`mirror_pairs`; the buffers grow as
-    needed). Where a row's room would be many times its edges (3D, clustered sets)."""
+    needed). Where reserving rows does not pay (3D, clustered and large sets:
+    :func:`_grid_set_rows`)."""
     n = x3.shape[1]
     stride, prefixes, run_lo, run_hi, coord = _stencil(ncell)
     half_ptr = np.zeros(n + 1, np.int64)
@@ -966,23 +967,23 @@ def _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ax
     period = np.full(3, np.inf)
     if tiling:
         period[:x.shape[1]] = extent
-    capacity = _block_capacity(start, ncell, tiling)
-    if ncell.shape[0] == 3 or capacity.sum() > min(_ROOM_PER_CELL * 3 ** ncell.shape[0] * s,
-                                                   _ROOM_MAX):
-        indptr, nbr, quantized = mirror_pairs(*_half_grid_pairs(
-            x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling))
-        return perm, indptr[:-1], indptr[1:], nbr, quantized
-    first = np.empty(s, np.int64)
-    room = 0
-    for r in range(s):
-        first[r] = room
-        room += capacity[r]
-    nbr = np.empty(room, np.int32)
-    quantized = np.empty(room, np.int32)
-    last = first.copy()
-    _grid_rows_once(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling, last,
-                    nbr, quantized)
-    return perm, first, last, nbr, quantized
+    if ncell.shape[0] < 3:
+        capacity = _block_capacity(start, ncell, tiling)
+        if capacity.sum() <= min(_ROOM_PER_CELL * 3 ** ncell.shape[0] * s, _ROOM_MAX):
+            first = np.empty(s, np.int64)
+            room = 0
+            for r in range(s):
+                first[r] = room
+                room += capacity[r]
+            nbr = np.empty(room, np.int32)
+            quantized = np.empty(room, np.int32)
+            last = first.copy()
+            _grid_rows_once(x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale,
+                            tiling, last, nbr, quantized)
+            return perm, first, last, nbr, quantized
+    indptr, nbr, quantized = mirror_pairs(*_half_grid_pairs(
+        x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling))
+    return perm, indptr[:-1], indptr[1:], nbr, quantized
 
 
 @njit(cache=True)
