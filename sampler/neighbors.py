@@ -957,8 +957,9 @@ _ROOM_MAX = 32768
 
 
 @njit(cache=True)
-def _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, axes, ncell):
-    """:func:`set_rows` on the grid of ``axes``/``ncell``."""
+def _grid_prepared(x, extent, tiling, d_max, lo, axes, ncell):
+    """One set sorted by the cells of ``axes``/``ncell`` for the forward traversals:
+    ``(start, perm, x3, period)`` (:func:`_grid_rows_once` says what x3 and period hold)."""
     s = x.shape[0]
     width = extent[axes] / ncell
     start, perm, _ = _grid_sort(x, s, lo[axes], width, ncell, axes)
@@ -967,6 +968,14 @@ def _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, ax
     period = np.full(3, np.inf)
     if tiling:
         period[:x.shape[1]] = extent
+    return start, perm, x3, period
+
+
+@njit(cache=True)
+def _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, axes, ncell):
+    """:func:`set_rows` on the grid of ``axes``/``ncell``."""
+    s = x.shape[0]
+    start, perm, x3, period = _grid_prepared(x, extent, tiling, d_max, lo, axes, ncell)
     if ncell.shape[0] < 3:
         capacity = _block_capacity(start, ncell, tiling)
         if capacity.sum() <= min(_ROOM_PER_CELL * 3 ** ncell.shape[0] * s, _ROOM_MAX):
@@ -1009,9 +1018,10 @@ def set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
 @njit(cache=True)
 def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
     """The CSR graph of one (s, D) set, serially, with quantized default weights
-    (``scale``): ``(perm, indptr, nbr, quantized)`` as from :func:`neighbor_graph`: the
-    grid's rows of :func:`set_rows` moved together where :func:`grid_layout` finds axes,
-    else the sweep; above 3D the k-d tree."""
+    (``scale``): ``(perm, indptr, nbr, quantized)`` as from :func:`neighbor_graph`: where
+    :func:`grid_layout` finds axes, the grid's pairs listed once and mirrored (the sets that
+    need a CSR are large: reserved rows would not pay, see :data:`_ROOM_MAX`), else the
+    sweep; above 3D the k-d tree."""
     s = x.shape[0]
     scales = np.full(1, scale)
     if x.shape[1] > GRID_MAX_DIM:
@@ -1020,15 +1030,10 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
         return perm, indptr, nbr, quantized
     axes, ncell = grid_layout(extent, d_max, s)
     if axes.shape[0] > 0:
-        perm, first, last, nbr, quantized = _grid_set_rows(x, extent, tiling, d_max, d2_max,
-                                                           d_min, alpha, scale, lo, axes, ncell)
-        indptr = np.zeros(s + 1, np.int64)
-        for r in range(s):  # each row starts at or after its compacted place: move left
-            size = last[r] - first[r]
-            move_left(nbr, first[r], indptr[r], size)
-            move_left(quantized, first[r], indptr[r], size)
-            indptr[r + 1] = indptr[r] + size
-        return perm, indptr, nbr[:indptr[s]], quantized[:indptr[s]]
+        start, perm, x3, period = _grid_prepared(x, extent, tiling, d_max, lo, axes, ncell)
+        indptr, nbr, quantized = mirror_pairs(*_half_grid_pairs(
+            x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling))
+        return perm, indptr, nbr, quantized
     key = x[:, 0] - lo[0]
     perm = np.argsort(key, kind="mergesort")
     key0 = key[perm]
