@@ -322,6 +322,43 @@ def _count_pending(pending, n_pending, key, live_max, counted, count, done, set_
     return kept, finished
 
 
+# Most bins of removed keys in all sets of one call of the rounds (:func:`_may_finish`), and
+# samples a bin at least: the bins are summed every round, which must cost less than the round.
+_KEY_BINS = 1 << 16
+_SAMPLES_PER_BIN = 8
+
+
+@njit(cache=True)
+def _key_bins(key_max, k_sets, n):
+    """``(shift, bins)``: ``key >> shift`` is below ``bins`` for keys up to ``key_max``, with
+    at most :data:`_KEY_BINS` bins, and one per :data:`_SAMPLES_PER_BIN` of the ``n``
+    samples, in all over the ``k_sets`` sets (at least one bin a set)."""
+    budget = min(_KEY_BINS, n // _SAMPLES_PER_BIN)
+    bins = 1
+    while bins * 2 * k_sets <= budget:
+        bins *= 2
+    shift = 0
+    while (key_max >> shift) >= bins:
+        shift += 1
+    return shift, bins
+
+
+@njit(cache=True)
+def _may_finish(removed_bins, shift, live_max, done, count):
+    """Whether a set not done may have ``count`` removed keys above its live maximum, so that
+    :func:`_count_pending` must count. Those keys lie in the live maximum's bin or above it,
+    so when no set has ``count`` of them there, no set would be done by the count, and its
+    scan of every pending key (live keys only fall: a key counted later is counted the same)
+    can wait for a later round."""
+    for k in range(removed_bins.shape[0]):
+        if done[k]:
+            continue
+        first = live_max[k] >> shift if live_max[k] >= 0 else 0
+        if removed_bins[k, first:].sum() >= count:
+            return True
+    return False
+
+
 @njit(cache=True)
 def _thaw(key, indptr, nbr, relative, xt, extent, tiling, d_max, d_min, alpha, scale, set_size,
           bits, floor, done, active):
@@ -389,14 +426,19 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
     # live key, so no separate array of removal keys.
     blocker = np.full(n, -1, np.int32)
     counted = np.zeros(k_sets, np.int64)  # removed with a key above the set's live maximum
-    removed = np.zeros(k_sets, np.int64)
     done = np.zeros(k_sets, np.bool_)
     active = np.empty(n, np.int32)  # active[:n_active]: unfrozen live samples of sets not done
     n_active = 0
+    key_max = np.int64(0)
     for p in range(n):
+        key_max = max(key_max, key[p])
         if key[p] >= floor[p // set_size]:
             active[n_active] = p
             n_active += 1
+    # removed_bins[k, b]: set k's removed keys with key >> shift == b (keys only fall, so
+    # every key stays below the largest initial key's bin count).
+    shift, n_bins = _key_bins(key_max, k_sets, n)
+    removed_bins = np.zeros((k_sets, n_bins), np.int64)
     # pending[:n_pending]: removed, key not above live max. Removed and live rows are
     # disjoint, so n_pending + n_active <= n, and a round's local maxima, at most n_active,
     # fit at the end of the same array: no array of their own.
@@ -436,7 +478,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
             k = fresh[c] // set_size
             live_max[k] = max(live_max[k], key[fresh[c]])
         finished = False
-        if np.any(removed >= count):  # before, no set can have ``count`` keys counted
+        if _may_finish(removed_bins, shift, live_max, done, count):
             n_pending, finished = _count_pending(pending, n_pending, key, live_max, counted,
                                                  count, done, set_size, chunks, sizes[0])
         # Push the removed samples' contributions: local maxima are pairwise non-adjacent,
@@ -452,8 +494,8 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
             p = fresh[c]
             k = p // set_size
             if not done[k]:
+                removed_bins[k, key[p] >> shift] += 1
                 key[p] = ~key[p]
-                removed[k] += 1
                 pending[n_pending] = p
                 n_pending += 1
         if finished:  # the samples of sets just done leave the active list

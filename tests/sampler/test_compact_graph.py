@@ -294,3 +294,64 @@ def test_parallel_pending_count_is_the_serial_count(chunks):
         np.testing.assert_array_equal(tally, counted)
         np.testing.assert_array_equal(done, [True, False, True])
         assert finished
+
+
+@pytest.mark.parametrize("key_max, k_sets, n", [(0, 1, 3 * 10**6), (1, 1, 3 * 10**6),
+                                                (65535, 1, 3 * 10**6), (65536, 1, 3 * 10**6),
+                                                (2**40 + 123, 1, 3 * 10**6), (2**40, 3, 90000),
+                                                (2**62 - 1, 5, 10**7), (12345, 70000, 10**7),
+                                                (2**40, 1, 20000), (2**40, 2, 7)])
+def test_key_bins_hold_every_key(key_max, k_sets, n):
+    """Every key up to ``key_max`` falls in one of the bins, as many bins as the budget allows
+    (at most 2**16 in all, one per 8 samples) and no coarser than they need (a bin wider than
+    needed only weakens the bound)."""
+    from sampler import rounds_numba
+
+    shift, bins = rounds_numba._key_bins(np.int64(key_max), k_sets, n)
+    budget = min(rounds_numba._KEY_BINS, n // 8)
+    assert key_max >> shift < bins
+    assert shift == 0 or key_max >> (shift - 1) >= bins
+    assert bins * k_sets <= budget or bins == 1
+    assert bins * 2 * k_sets > budget
+
+
+def test_count_waits_only_where_no_set_can_finish():
+    """The rounds skip the count of pending removals only where no set not done has
+    ``count`` removed keys in its live maximum's bin or above: never where the count
+    itself would finish a set (keys above the live maximum inside its bin included), and
+    always where only keys below that bin would make ``count`` (the old test, ``count``
+    removals in all, counted every round). Catches the live maximum's own bin left out,
+    done sets or sets without a live maximum (-1) taken wrongly, and no skipping at all."""
+    from sampler import rounds_numba
+
+    rng = np.random.default_rng(11)
+    k_sets, count = 3, 50
+    shift, bins = rounds_numba._key_bins(np.int64(2**40), k_sets, 10**6)
+    removed = [rng.integers(0, 2**40, 400) for _ in range(k_sets)]
+    removed_bins = np.zeros((k_sets, bins), np.int64)
+    for k, keys in enumerate(removed):
+        np.add.at(removed_bins[k], keys >> shift, 1)
+
+    def may_finish(live_max, done):
+        return rounds_numba._may_finish(removed_bins, shift, np.array(live_max, np.int64),
+                                        np.array(done), count)
+
+    def above(k, value):  # what the count would count: removed keys above the live maximum
+        return int(np.sum(removed[k] > value))
+
+    not_done = [False] * k_sets
+    # Set 0's live maximum just below its 50th largest removed key, in the same bin.
+    top = np.sort(removed[0])[::-1]
+    live = top[count - 1] - 1
+    assert top[count - 1] >> shift == live >> shift and above(0, live) >= count
+    high = [live, 2**41, 2**41]  # sets 1 and 2: nothing above their live maximum
+    assert may_finish(high, not_done)
+    assert not may_finish(high, [True, False, False])  # set 0 done: nothing can finish
+    # Every set's live maximum above all but 49 of its removed keys, a bin below the 50th:
+    # 400 removed keys in each set, but the count would finish none.
+    lows = [((np.sort(keys)[::-1][count - 1] >> shift) + 1) << shift for keys in removed]
+    assert all(above(k, lows[k]) < count for k in range(k_sets))
+    assert not may_finish(lows, not_done)
+    # No live maximum (-1: every live key frozen): every removed key counts.
+    assert may_finish([lows[0], -1, lows[2]], not_done)
+    assert not may_finish([lows[0], -1, lows[2]], [False, True, False])
