@@ -20,9 +20,11 @@ kernel history of one warm render at the default threshold and one at threshold 
 kernel time of the trace, the filtered splat and the rest, kernels launched, host syncs
 (``dr.compress``) and codegen per level, recompiles, and the time outside the trace kernels;
 and the wall time of a level that traces almost nothing (:func:`empty_level_ms`).
+``--pixel-cost`` adds, for the box filter, the trace cost a lane of the pixels each level
+samples against as many pixels drawn at random (:func:`pixel_cost`).
 
     python benchmarks/bench_adaptive.py [--res 256 512] [--repeats 7] [--quality] [--profile]
-                                        [--json OUT.json]
+                                        [--pixel-cost] [--json OUT.json]
 """
 
 from __future__ import annotations
@@ -163,6 +165,65 @@ def empty_level_ms(xml: str, repeats: int) -> dict:
     return {"levels": result.passes, "ms_per_level": round(1e3 * best / result.passes, 2)}
 
 
+def pixel_cost(scene: mi.Scene, repeats: int) -> dict:
+    """Trace cost a lane of the pixels each level samples, against pixels drawn at random.
+
+    From one adaptive render at the default threshold, each level's pixels (those whose
+    final spp reaches the level's end) are traced again alone, with the renderer's own trace
+    kernel (:func:`render.adaptive._trace_pass`, samples ``[start, start + count)``), and so
+    are as many pixels drawn at random (sorted, so spread over the image as sparsely) and
+    every pixel: the trace kernel's execution time (Dr.Jit's kernel history, without the
+    recording and launch), best of ``repeats``, in ns a lane. ``trace_ratio``: the levels'
+    lanes weighted by their own pixels' cost over every level traced on all pixels, the
+    time ratio of adaptive to uniform if a level cost nothing but its trace kernel;
+    ``random_ratio``: the same with the random pixels' cost.
+    """
+    from render.adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, Frame, Splat, _trace_pass
+    from render.adaptive import adaptive
+
+    spp = adaptive(scene, threshold=DEFAULT_THRESHOLD, max_spp=SPP, seed=0).spp.ravel()
+    sensor = scene.sensors()[0]
+    film, sampler, integrator = sensor.film(), sensor.sampler(), scene.integrator()
+    n_channels = film.prepare([])
+    frame = Frame(film)
+    rng = np.random.default_rng(0)
+
+    def ns_per_lane(pixels: np.ndarray, start: int, count: int) -> float:
+        best = math.inf
+        for _ in range(repeats):
+            splat = Splat(film, frame, n_channels, SPP, weight_index=n_channels - 1)
+            active = mi.UInt32(pixels.astype(np.uint32))
+            splat.start_level(active)
+            dr.eval(active, splat.sums)
+            dr.set_flag(dr.JitFlag.KernelHistory, True)
+            dr.kernel_history()  # clears
+            lanes = _trace_pass(scene, sensor, sampler, integrator, frame, splat, active, start,
+                                count, 0, 0, SPP, {}, level=start + count)
+            dr.eval(splat.sums)
+            trace = [k for k in dr.kernel_history()
+                     if k["type"] == dr.KernelType.JIT and k["size"] == lanes]
+            dr.set_flag(dr.JitFlag.KernelHistory, False)
+            best = min(best, sum(k["execution_time"] for k in trace))
+        return 1e6 * best / lanes
+
+    levels, own, random, every = [], 0.0, 0.0, 0.0
+    start, count = 0, DEFAULT_MIN_SPP
+    while start < SPP:
+        pixels = np.flatnonzero(spp >= start + count)
+        drawn = np.sort(rng.choice(spp.size, len(pixels), replace=False))
+        row = {"level": start + count, "pixels": len(pixels),
+               "ns_own": round(ns_per_lane(pixels, start, count), 1),
+               "ns_random": round(ns_per_lane(drawn, start, count), 1),
+               "ns_all": round(ns_per_lane(np.arange(spp.size), start, count), 1)}
+        levels.append(row)
+        own += len(pixels) * count * row["ns_own"]
+        random += len(pixels) * count * row["ns_random"]
+        every += spp.size * count * row["ns_all"]
+        start, count = start + count, start + count
+    return {"levels": levels, "trace_ratio": round(own / every, 4),
+            "random_ratio": round(random / every, 4)}
+
+
 def quality(xml: str, res: int, outputs: dict) -> dict:
     """relMSE and FLIP of uniform and adaptive against the cached 4096-spp reference."""
     from render.experiments import metrics
@@ -176,7 +237,8 @@ def quality(xml: str, res: int, outputs: dict) -> dict:
             for name in ("uniform", "adaptive")}
 
 
-def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool) -> dict:
+def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool,
+          with_pixel_cost: bool = False) -> dict:
     from render.adaptive import DEFAULT_THRESHOLD
 
     scenes = load_scenes(res)
@@ -196,6 +258,8 @@ def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool) -> 
             row["quality"] = q
             row["relmse_ratio"] = round(q["adaptive"]["relmse"] / q["uniform"]["relmse"], 4)
             row["flip_ratio"] = round(q["adaptive"]["flip"] / q["uniform"]["flip"], 4)
+        if with_pixel_cost and f == "box":
+            row["pixel_cost"] = pixel_cost(scenes[f][1], repeats)
         if with_profile:
             row["profile"] = profile_levels(scenes[f][1], DEFAULT_THRESHOLD)
             row["profile_threshold_0"] = profile_levels(scenes[f][1], 0.0)
@@ -225,6 +289,16 @@ def table(results: dict) -> str:
                         f"| {100 * x['cpu_ratio']:.1f} "
                         f"| {100 * x['sample_ratio']:.1f} | {x.get('relmse_ratio', math.nan):.3f} "
                         f"| {x.get('flip_ratio', math.nan):.3f} |")
+    costs = [(res, r["box"]["pixel_cost"]) for res, r in results.items()
+             if "pixel_cost" in r["box"]]
+    if costs:
+        rows += ["", "| res | level | pixels | ns a lane: own pixels | random pixels | all pixels |",
+                 "|---:|---:|---:|---:|---:|---:|"]
+        for res, c in costs:
+            rows += [f"| {res} | {x['level']} | {x['pixels']} | {x['ns_own']} | {x['ns_random']} "
+                     f"| {x['ns_all']} |" for x in c["levels"]]
+            rows.append(f"| {res} | trace-only time ratio | | {100 * c['trace_ratio']:.1f} % "
+                        f"| {100 * c['random_ratio']:.1f} % | |")
     return "\n".join(rows) + "\n"
 
 
@@ -234,6 +308,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--quality", action="store_true")
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--pixel-cost", action="store_true")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     mi.set_variant("llvm_ad_rgb")
@@ -241,7 +316,8 @@ def main(argv: list[str] | None = None) -> int:
 
     sampler.register()
     results = {res: bench(res, args.repeats, with_quality=args.quality,
-                          with_profile=args.profile) for res in args.res}
+                          with_profile=args.profile, with_pixel_cost=args.pixel_cost)
+               for res in args.res}
     print(json.dumps(results, indent=2))
     print(table(results))
     if args.json:
