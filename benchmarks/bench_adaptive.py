@@ -210,6 +210,8 @@ def pixel_cost(scene: mi.Scene, repeats: int) -> dict:
     start, count = 0, DEFAULT_MIN_SPP
     while start < SPP:
         pixels = np.flatnonzero(spp >= start + count)
+        if len(pixels) == 0:  # no pixel went on to this level
+            break
         drawn = np.sort(rng.choice(spp.size, len(pixels), replace=False))
         row = {"level": start + count, "pixels": len(pixels),
                "ns_own": round(ns_per_lane(pixels, start, count), 1),
