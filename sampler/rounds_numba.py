@@ -436,7 +436,7 @@ def _rounds(key, indptr, nbr, q_transposed, relative, xt, extent, tiling, d_max,
             active[n_active] = p
             n_active += 1
     # removed_bins[k, b]: set k's removed keys with key >> shift == b (keys only fall, so
-    # every key stays below the largest initial key's bin count).
+    # none exceeds key_max and every one has a bin).
     shift, n_bins = _key_bins(key_max, k_sets, n)
     removed_bins = np.zeros((k_sets, n_bins), np.int64)
     # pending[:n_pending]: removed, key not above live max. Removed and live rows are
