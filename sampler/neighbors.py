@@ -957,7 +957,7 @@ _ROOM_MAX = 32768
 
 
 @njit(cache=True)
-def _grid_prepared(x, extent, tiling, d_max, lo, axes, ncell):
+def _grid_prepared(x, extent, tiling, lo, axes, ncell):
     """One set sorted by the cells of ``axes``/``ncell`` for the forward traversals:
     ``(start, perm, x3, period)`` (:func:`_grid_rows_once` says what x3 and period hold)."""
     s = x.shape[0]
@@ -975,7 +975,7 @@ def _grid_prepared(x, extent, tiling, d_max, lo, axes, ncell):
 def _grid_set_rows(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo, axes, ncell):
     """:func:`set_rows` on the grid of ``axes``/``ncell``."""
     s = x.shape[0]
-    start, perm, x3, period = _grid_prepared(x, extent, tiling, d_max, lo, axes, ncell)
+    start, perm, x3, period = _grid_prepared(x, extent, tiling, lo, axes, ncell)
     if ncell.shape[0] < 3:
         capacity = _block_capacity(start, ncell, tiling)
         if capacity.sum() <= min(_ROOM_PER_CELL * 3 ** ncell.shape[0] * s, _ROOM_MAX):
@@ -1030,7 +1030,7 @@ def set_graph(x, extent, tiling, d_max, d2_max, d_min, alpha, scale, lo):
         return perm, indptr, nbr, quantized
     axes, ncell = grid_layout(extent, d_max, s)
     if axes.shape[0] > 0:
-        start, perm, x3, period = _grid_prepared(x, extent, tiling, d_max, lo, axes, ncell)
+        start, perm, x3, period = _grid_prepared(x, extent, tiling, lo, axes, ncell)
         indptr, nbr, quantized = mirror_pairs(*_half_grid_pairs(
             x3, period, start, ncell, d2_max, d_max, d_min, alpha, scale, tiling))
         return perm, indptr, nbr, quantized
