@@ -63,7 +63,8 @@ def load_scenes(res: int) -> dict[str, tuple[str, mi.Scene]]:
 
 def renders(scene: mi.Scene) -> dict:
     """The timed renders of one scene: each returns ``(image, samples)``."""
-    from render.adaptive import DEFAULT_THRESHOLD, adaptive
+    from render.adaptive import adaptive
+    from render.plan import DEFAULT_THRESHOLD
 
     def uniform():
         image = np.asarray(mi.render(scene, spp=SPP, seed=0))
@@ -170,7 +171,7 @@ def pixel_cost(scene: mi.Scene, repeats: int) -> dict:
 
     From one adaptive render at the default threshold, each level's pixels (those whose
     final spp reaches the level's end) are traced again alone, with the renderer's own trace
-    kernel (:func:`render.adaptive._trace_pass`, samples ``[start, start + count)``), and so
+    kernel (:meth:`render.trace.Tracer.level`, samples ``[start, start + count)``), and so
     are as many pixels drawn at random (sorted, so spread over the image as sparsely) and
     every pixel: the trace kernel's execution time (Dr.Jit's kernel history, without the
     recording and launch), best of ``repeats``, in ns a lane. ``trace_ratio``: the levels'
@@ -178,8 +179,12 @@ def pixel_cost(scene: mi.Scene, repeats: int) -> dict:
     time ratio of adaptive to uniform if a level cost nothing but its trace kernel;
     ``random_ratio``: the same with the random pixels' cost.
     """
-    from render.adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, Frame, Splat, _trace_pass
     from render.adaptive import adaptive
+    from render.moments import ThresholdSums
+    from render.plan import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD
+    from render.splat import Splat
+    from render.frame import Frame
+    from render.trace import Tracer
 
     spp = adaptive(scene, threshold=DEFAULT_THRESHOLD, max_spp=SPP, seed=0).spp.ravel()
     sensor = scene.sensors()[0]
@@ -197,8 +202,9 @@ def pixel_cost(scene: mi.Scene, repeats: int) -> dict:
             dr.eval(active, splat.sums)
             dr.set_flag(dr.JitFlag.KernelHistory, True)
             dr.kernel_history()  # clears
-            lanes = _trace_pass(scene, sensor, sampler, integrator, frame, splat, active, start,
-                                count, 0, 0, SPP, {}, level=start + count)
+            tracer = Tracer(scene, sensor, sampler, integrator, frame, splat, 0, SPP)
+            lanes = tracer.level(active, start, count, 0, ThresholdSums(frame.pixels, splat,
+                                                                         squares=False))
             dr.eval(splat.sums)
             trace = [k for k in dr.kernel_history()
                      if k["type"] == dr.KernelType.JIT and k["size"] == lanes]
@@ -241,7 +247,7 @@ def quality(xml: str, res: int, outputs: dict) -> dict:
 
 def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool,
           with_pixel_cost: bool = False) -> dict:
-    from render.adaptive import DEFAULT_THRESHOLD
+    from render.plan import DEFAULT_THRESHOLD
 
     scenes = load_scenes(res)
     jobs = {(f, name): job for f, (_, scene) in scenes.items()

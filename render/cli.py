@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD
+from .plan import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD
 from .estimators import ESTIMATORS
 from .experiments import scenes
 from .interrupt import interrupted
@@ -86,9 +86,16 @@ def _parser() -> argparse.ArgumentParser:
     img.add_argument("--adaptive", action="store_true",
                      help="wrap the scene's integrator in <integrator type=\"adaptive\"> "
                           "(adds an spp channel)")
-    img.add_argument("--threshold", type=float, default=DEFAULT_THRESHOLD,
-                     help="with --adaptive: stop a pixel when its estimated relative error is "
-                          "below this (default: %(default)s)")
+    rule = img.add_mutually_exclusive_group()
+    rule.add_argument("--threshold", type=float, default=None,
+                      help="with --adaptive: stop a pixel when its estimated relative error is "
+                           f"below this (the default rule, {DEFAULT_THRESHOLD})")
+    rule.add_argument("--budget", type=float, default=None, metavar="SPP",
+                      help="with --adaptive: mean samples per pixel, spent where they lower "
+                           "the estimated relMSE most (--spp: the most a pixel takes)")
+    rule.add_argument("--target", type=float, default=None, metavar="RELMSE",
+                      help="with --adaptive: render until the estimated image relMSE is at "
+                           "most this")
     img.add_argument("--time-limit", type=float, default=0.0, metavar="SEC",
                      help="with --adaptive: start no level after SEC seconds (default: none)")
     img.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE",
@@ -124,9 +131,13 @@ def image_command(args: argparse.Namespace) -> int:
 
     done = render_image(args.scene, out=args.out, variant=args.variant, spp=args.spp,
                         seed=args.seed, adaptive=args.adaptive, threshold=args.threshold,
-                        time_limit=args.time_limit, defines=args.defines)
+                        budget=args.budget, target=args.target, time_limit=args.time_limit,
+                        defines=args.defines)
+    predicted = ("" if done.predicted_error is None else
+                 f"; estimated relMSE {done.predicted_error:.3g}, predicted gain over uniform "
+                 f"{done.predicted_gain:.2f}x")
     print(f"wrote {done.exr} and {done.png}: {done.samples:,} samples in {done.seconds:.2f} s, "
-          f"mean {done.mean_spp:.2f} spp")
+          f"mean {done.mean_spp:.2f} spp{predicted}")
     return 0
 
 

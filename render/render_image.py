@@ -20,7 +20,9 @@ from tqdm import tqdm
 from sampler.files import atomic_path
 
 from . import images
-from .adaptive import DEFAULT_THRESHOLD, check_time_limit
+from sampler import checks
+
+from .plan import DEFAULT_THRESHOLD
 
 #: Variant used when none is given.
 DEFAULT_VARIANT = "llvm_ad_rgb"
@@ -28,13 +30,16 @@ DEFAULT_VARIANT = "llvm_ad_rgb"
 
 @dataclass(frozen=True)
 class Rendered:
-    """What :func:`render_image` made: output files, camera samples, seconds, mean spp."""
+    """What :func:`render_image` made: output files, camera samples, seconds, mean spp, and
+    for the budget and target rules the estimated image relMSE and predicted gain."""
 
     exr: Path
     png: Path
     samples: int
     seconds: float
     mean_spp: float
+    predicted_error: float | None = None
+    predicted_gain: float | None = None
 
 
 def parse_defines(defines: list[str]) -> dict[str, str]:
@@ -76,15 +81,26 @@ def preview(image: np.ndarray) -> np.ndarray:
 
 def render_image(path: str | Path, *, out: str | Path | None = None,
                  variant: str = DEFAULT_VARIANT, spp: int = 0, seed: int = 0,
-                 adaptive: bool = False, threshold: float = DEFAULT_THRESHOLD,
+                 adaptive: bool = False, threshold: float | None = None,
+                 budget: float | None = None, target: float | None = None,
                  time_limit: float = 0.0, defines: list[str] = ()) -> Rendered:
     """Render the scene file ``path`` and write ``out`` (default: ``path`` as ``.exr``) and
     its ``.png`` preview. ``spp``: 0 = the scene's sampler count. ``adaptive``: wrap the
-    scene's integrator in ``adaptive`` (threshold, time limit, an ``spp`` channel); a scene
-    whose integrator is already ``adaptive`` renders adaptively as it is."""
-    check_time_limit(time_limit)
-    if time_limit and not adaptive:
-        raise ValueError("--time-limit needs --adaptive (levels stop at the limit)")
+    scene's integrator in ``adaptive`` with one rule (``threshold``, default
+    :data:`render.plan.DEFAULT_THRESHOLD`; ``budget``: mean spp; ``target``: image relMSE),
+    the time limit and an ``spp`` channel; a scene whose integrator is already ``adaptive``
+    renders adaptively as it is (the rule options are then an error)."""
+    checks.real("time_limit", time_limit)
+    rules = {k: v for k, v in (("threshold", threshold), ("budget", budget),
+                               ("target", target)) if v is not None}
+    options = [f"--{name.replace('_', '-')}" for name in (*rules, "time_limit")
+               if name in rules or (name == "time_limit" and time_limit)]
+    if options and not adaptive:
+        raise ValueError(f"{' and '.join(options)} {'needs' if len(options) == 1 else 'need'} "
+                         "--adaptive")
+    if len(rules) > 1:
+        raise ValueError(f"give one of --threshold, --budget or --target, not "
+                         f"{' and '.join('--' + k for k in rules)}")
     if spp < 0:
         raise ValueError(f"spp must be >= 0 (0: the scene's count), got {spp}")
     scene = load(path, variant, parse_defines(list(defines)))
@@ -93,9 +109,12 @@ def render_image(path: str | Path, *, out: str | Path | None = None,
         raise ValueError(f"the output must be an .exr file, got {str(exr)!r}")
     integrator = scene.integrator()
     if adaptive and not hasattr(integrator, "nested"):
-        integrator = mi.load_dict({"type": "adaptive", "threshold": float(threshold),
-                                   "time_limit": float(time_limit), "channels": "spp",
-                                   "nested": integrator})
+        rule = {k: float(v) for k, v in (rules or {"threshold": DEFAULT_THRESHOLD}).items()}
+        integrator = mi.load_dict({"type": "adaptive", **rule, "time_limit": float(time_limit),
+                                   "channels": "spp", "nested": integrator})
+    elif rules:
+        raise ValueError("the scene's integrator is already adaptive: its own rule applies "
+                         "(leave out --threshold, --budget and --target)")
     sensor = scene.sensors()[0]
     film = sensor.film()
     ours = hasattr(integrator, "max_spp_for")
@@ -112,8 +131,10 @@ def render_image(path: str | Path, *, out: str | Path | None = None,
             bar.update()
         image = np.asarray(image)
         seconds = time.perf_counter() - t0
+    prediction = (None, None)
     if ours:
         samples, mean_spp = integrator.last_samples, float(integrator.last_spp.mean())
+        prediction = integrator.last_prediction
     else:
         count = scene.sensors()[0].sampler().sample_count()
         border = film.rfilter().border_size() if film.sample_border() else 0
@@ -123,4 +144,4 @@ def render_image(path: str | Path, *, out: str | Path | None = None,
         film.bitmap().write(str(tmp))
     png = exr.with_suffix(".png")
     images.write_png(png, preview(image))
-    return Rendered(exr, png, samples, seconds, mean_spp)
+    return Rendered(exr, png, samples, seconds, mean_spp, *prediction)

@@ -75,7 +75,10 @@ VALID = {
     "elimination sampler": (elimination_sampler, {}, True),
     "set_sample_count": (set_sample_count, {}, True),
     "adaptive": (adaptive, {"threshold": 0.01}, True),
+    "adaptive budget": (adaptive, {"budget": 16.0}, True),
+    "adaptive target": (adaptive, {"target": 0.01}, True),
     "adaptive integrator": (adaptive_integrator, {}, True),
+    "adaptive integrator budget": (adaptive_integrator, {"budget": 16.0}, True),
 }
 
 T, V = TypeError, ValueError
@@ -158,20 +161,71 @@ TABLE = [
     ("adaptive", "dilation", -1, V, "dilation must be a non-negative integer"),
     ("adaptive", "estimator", None, T, "estimator must be a string"),
     ("adaptive", "estimator", "guess", V, "estimator must be one of 'difference', 'variance'"),
-    # <integrator type="adaptive"> (its constructor converts threshold, min_spp and dilation
-    # with float()/int() before checking them, so only wrong values are rows here)
-    ("adaptive integrator", "threshold", -1.0, V, "threshold must be non-negative"),
+    ("adaptive", "time_limit", -1.0, V, "time_limit must be non-negative"),
+    ("adaptive", "channels", "spp", T, "channels must be a sequence of names"),
+    ("adaptive", "channels", ("spp", "noise"), V, "channels must be distinct names"),
+    ("adaptive", "budget", 16.0, V, "give one of threshold, budget or target, not threshold "
+                                    "and budget"),
+    ("adaptive", "target", 0.01, V, "not threshold and target"),
+    ("adaptive", "share", 0.0, V, "share must be positive"),
+    ("adaptive budget", "budget", 0.0, V, "budget must be >= 1"),
+    ("adaptive budget", "budget", -4.0, V, "budget must be >= 1"),
+    ("adaptive budget", "budget", math.nan, V, "budget must be >= 1"),
+    ("adaptive budget", "budget", 0.5, V, "budget must be >= 1"),
+    ("adaptive budget", "budget", "16", T, "budget must be a real number"),
+    ("adaptive budget", "budget", 128.0, V, r"budget \(128\) must not exceed max_spp \(64\)"),
+    ("adaptive budget", "share", 0.75, V, r"share must be in \(0, 1/2\]"),
+    ("adaptive budget", "share", True, T, "share must be a real number"),
+    ("adaptive target", "target", 0.0, V, "target must be positive"),
+    ("adaptive target", "target", -0.01, V, "target must be positive"),
+    ("adaptive target", "target", math.inf, V, "target must be positive and finite"),
+    ("adaptive target", "target", "0.01", T, "target must be a real number"),
+    # <integrator type="adaptive">: Mitsuba's own rule for the property types (an integer
+    # property takes only <integer>, a float one <float> or <integer>)
+    ("adaptive integrator", "threshold", -1.0, V, "'threshold' must be non-negative"),
+    ("adaptive integrator", "threshold", True, T, "'threshold' must be a real number"),
+    ("adaptive integrator", "threshold", "0.01", T, "'threshold' must be a real number"),
     ("adaptive integrator", "min_spp", 3, V, "min_spp must be a power of two"),
+    ("adaptive integrator", "min_spp", 8.7, T, "'min_spp' must be an integer"),
+    ("adaptive integrator", "min_spp", 8.0, T, "'min_spp' must be an integer"),
+    ("adaptive integrator", "max_spp", 48, V, "max_spp must be a power of two"),
+    ("adaptive integrator", "max_spp", 64.0, T, "'max_spp' must be an integer"),
     ("adaptive integrator", "dilation", -1, V, "dilation must be a non-negative integer"),
-    ("adaptive integrator", "estimator", "guess", V, "estimator must be one of"),
+    ("adaptive integrator", "dilation", 1.9, T, "'dilation' must be an integer"),
+    ("adaptive integrator", "dilation", True, T, "'dilation' must be an integer"),
+    ("adaptive integrator", "estimator", "guess", V, "'estimator' must be one of"),
+    ("adaptive integrator", "estimator", 1, T, "'estimator' must be a string"),
+    ("adaptive integrator", "time_limit", -1.0, V, "'time_limit' must be non-negative"),
+    ("adaptive integrator", "time_limit", False, T, "'time_limit' must be a real number"),
+    ("adaptive integrator", "channels", "spp, noise", V, "channels must be distinct names"),
+    ("adaptive integrator", "channels", 1, T, "'channels' must be a string"),
+    ("adaptive integrator budget", "threshold", 0.01, V, "not threshold and budget"),
+    ("adaptive integrator", "share", 0.125, V, "'share' is a property of the budget rule"),
+    ("adaptive integrator budget", "budget", 0.0, V, "adaptive integrator: budget must be >= 1"),
+    ("adaptive integrator budget", "budget", True, T, "'budget' must be a real number"),
+    ("adaptive integrator budget", "budget", math.nan, V, "'budget' must be non-negative"),
+    ("adaptive integrator budget", "target", 0.01, V, "not budget and target"),
+    ("adaptive integrator budget", "target", "x", T, "'target' must be a real number"),
+    ("adaptive integrator budget", "share", 0.9, V, r"share must be in \(0, 1/2\]"),
+    ("adaptive integrator budget", "share", True, T, "'share' must be a real number"),
+    ("adaptive integrator budget", "estimator", "variance", V,
+     "'estimator' is a property of the threshold rule"),
+    ("adaptive integrator budget", "dilation", 0, V,
+     "'dilation' is a property of the threshold rule"),
 ]
 
 #: The parameters each plugin target documents (plugins have no Python signature to read).
 PLUGIN_PARAMETERS = {
     "elimination sampler": {"sample_count", "seed", "ordered", "mode", "ratio"},
     "set_sample_count": {"spp"},
-    "adaptive": {"threshold", "min_spp", "max_spp", "dilation", "estimator"},
-    "adaptive integrator": {"threshold", "min_spp", "dilation", "estimator"},
+    "adaptive": {"threshold", "budget", "target", "share", "min_spp", "max_spp", "dilation",
+                 "estimator", "time_limit", "channels"},
+    "adaptive budget": {"budget", "share"},
+    "adaptive target": {"target"},
+    "adaptive integrator": {"threshold", "share", "min_spp", "max_spp", "dilation", "estimator",
+                            "time_limit", "channels"},
+    "adaptive integrator budget": {"threshold", "budget", "target", "share", "estimator",
+                                   "dilation"},
 }
 
 

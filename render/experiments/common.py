@@ -53,12 +53,15 @@ SAMPLERS: dict[str, dict] = {
 
 @dataclass(frozen=True)
 class Run:
-    """One rendered configuration: its image, samples per pixel and timings."""
+    """One rendered configuration: its image, samples per pixel and timings, and for the
+    budget and target rules the estimated image relMSE and predicted gain."""
 
     image: np.ndarray
     spp: np.ndarray
     seconds: float
     seconds_cold: float
+    predicted_error: float | None = None
+    predicted_gain: float | None = None
 
 
 def sampler_plugin(name: str) -> dict:

@@ -8,9 +8,13 @@ from the store without rendering):
 1. *Convergence*: relMSE and FLIP of plain ``mi.render`` at each spp of the config, per
    sampler, averaged over seeds. Samplers that need square sample counts round them up; the
    tables and plots use the samples they took.
-2. *Adaptive cost*: :func:`render.adaptive` per sampler over the config's thresholds: relMSE
-   against camera samples traced (the whole curve, not one point), and the *missed* pixels
-   (stopped early although their true error is above the threshold).
+2. *Adaptive cost*: :func:`render.adaptive.adaptive`'s threshold rule per sampler over the
+   config's thresholds: relMSE against camera samples traced (the whole curve, not one
+   point), and the *missed* pixels (stopped early although their true error is above the
+   threshold);
+3. *Budget rule*: the budget rule per sampler over the config's budgets: samples, relMSE,
+   the estimated relMSE and FLIP at each budget;
+4. the equal-error analysis of all of them (:mod:`.equal_error`), with computed verdicts.
 
 Writes ``rows.json`` (one row per job), ``compare.json`` (the seed means), one PNG plot per
 scene and ``README.md`` into the output folder; the reference is cached under ``<out>/cache``.
@@ -25,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import images
-from ..adaptive import DEFAULT_THRESHOLD
+from ..plan import DEFAULT_THRESHOLD
 from . import equal_error, sweep, verdicts
 from .common import markdown_table, save_figure
 
@@ -34,25 +38,29 @@ CONFIG = Path(__file__).with_name("compare.toml")
 QUICK_CONFIG = Path(__file__).with_name("compare-quick.toml")
 
 
+#: The key of a measured point per kind: the spp, the threshold or the budget.
+POINT_KEY = {"uniform": "spp", "adaptive": "threshold", "budget": "budget"}
+
+
 def means(rows: list[dict]) -> dict:
-    """Seed means per scene and method: ``{scene: {method: {"spp"|"threshold": [...],
-    "samples", "relmse", "flip", "missed", "seconds": [...]}}}``, points in ascending order
-    of spp (uniform) or threshold (adaptive)."""
+    """Seed means per scene and method: ``{scene: {method: {"spp"|"threshold"|"budget":
+    [...], "samples", "relmse", "flip", "seconds": [...], "missed" (threshold rule),
+    "estimated_relmse" (budget rule)}}}``, points in ascending order of their key."""
     groups: dict = defaultdict(list)
     for r in rows:
-        groups[(r["scene"], r["method"], r["spp"], r["threshold"])].append(r)
+        groups[(r["scene"], r["method"], r[POINT_KEY[r["kind"]]])].append(r)
     out: dict = defaultdict(dict)
-    for (scene, method, spp, threshold), group in sorted(
-            groups.items(), key=lambda item: (item[0][0], item[0][1], item[0][2],
-                                              item[0][3] or 0.0)):
+    for (scene, method, value), group in sorted(groups.items()):
         point = out[scene].setdefault(method, defaultdict(list))
-        point["kind"] = group[0]["kind"]
-        point["spp" if threshold is None else "threshold"].append(
-            spp if threshold is None else threshold)
+        kind = point["kind"] = group[0]["kind"]
+        point[POINT_KEY[kind]].append(value)
         for key in ("samples", "seconds", "relmse", "flip"):
             point[key].append(float(np.mean([r[key] for r in group])))
-        if threshold is not None:
+        if kind == "adaptive":
             point["missed"].append(float(np.mean([r["missed"] for r in group])))
+        if kind == "budget":
+            point["estimated_relmse"].append(float(np.mean([r["estimated_relmse"]
+                                                            for r in group])))
         point["seeds"] = len(group)
     return {scene: {m: dict(p) for m, p in methods.items()} for scene, methods in out.items()}
 
@@ -68,12 +76,12 @@ def _plot(path: Path, methods: dict, scene: str, res: int) -> None:
         if p["kind"] == "uniform":
             axes[0].loglog(spp, p["relmse"], "o" + style, label=method, ms=3)
             axes[1].loglog(spp, p["flip"], "o" + style, label=method, ms=3)
-        axes[2].loglog(p["samples"], p["relmse"], ("o" if p["kind"] == "uniform" else "s")
-                       + style, label=method, ms=3)
+        marker = {"uniform": "o", "adaptive": "s", "budget": "^"}[p["kind"]]
+        axes[2].loglog(p["samples"], p["relmse"], marker + style, label=method, ms=3)
     axes[0].set(xlabel="samples per pixel", ylabel="relMSE", title="mi.render: relMSE")
     axes[1].set(xlabel="samples per pixel", ylabel="mean FLIP", title="mi.render: FLIP")
     axes[2].set(xlabel="camera samples traced", ylabel="relMSE",
-                title="uniform and adaptive: relMSE against samples")
+                title="uniform, threshold and budget rules: relMSE against samples")
     axes[0].legend(fontsize=7)
     axes[2].legend(fontsize=6)
     fig.suptitle(f"scene {scene}", fontsize=10)
@@ -112,6 +120,32 @@ def _verdict(per_scene: dict, pixels: dict) -> list[str]:
     return lines
 
 
+def _speedup_words(entry: dict | None, axis: str = "samples") -> str:
+    """``1.23x (wins)`` from a headline comparison; ``not reached (loses)`` without a cost."""
+    if entry is None:
+        return "not measured"
+    cell = entry[axis]
+    speed = "not reached" if cell["speedup"] is None else f"{cell['speedup']:.2f}x"
+    return f"{speed} ({cell['word']})"
+
+
+def _budget_verdict(headline: list[dict]) -> list[str]:
+    """Per scene and target: the best budget method against the best uniform one, and budget
+    elimination against the threshold rule, in samples (speedup above 1: fewer samples)."""
+    lines = []
+    for h in headline:
+        if h["best_budget"] is None:
+            continue
+        name = equal_error.METRICS[h["metric"]]
+        lines.append(
+            f"- `{h['scene']}`, {name} of `{h['best_uniform']}` at {h['target_spp']} spp: "
+            f"`{h['best_budget']}` {_speedup_words(h['best_budget_vs_best_uniform'])} "
+            f"against it (seconds: {_speedup_words(h['best_budget_vs_best_uniform'], 'seconds')});"
+            f" `{equal_error.BUDGET}` {_speedup_words(h['budget_vs_best_uniform'])} against it "
+            f"and {_speedup_words(h['budget_vs_threshold'])} against `{equal_error.OURS}`.")
+    return lines
+
+
 #: How to read the tables (what the measurements do and do not show).
 READING = """How to read this:
 
@@ -125,7 +159,12 @@ READING = """How to read this:
   are not one stratified set and the difference estimate compares unrelated sets.
   `adaptive-elimination-unordered` is the control with the very same points as the ordered run.
 - *Missed pixels* are the direct measure of the estimate failing: pixels that stopped before
-  `max_spp` although their true relative error is above the threshold."""
+  `max_spp` although their true relative error is above the threshold.
+- *Budget rule*: a mean spp per image, spent round by round on the pixels whose next
+  doubling lowers the estimated relMSE most per sample (`render/allocation.py`); `max_spp`
+  caps a pixel. Its estimated relMSE is the renderer's own prediction, beside the true one.
+  Where it wins on relMSE and loses on FLIP against the threshold rule, it has traded an even
+  noise level for the least mean error."""
 
 
 def _scene_section(scene: str, methods: dict, pixels: int) -> list[str]:
@@ -150,6 +189,18 @@ def _scene_section(scene: str, methods: dict, pixels: int) -> list[str]:
             rows.append([method] + [cells.get(t, "") for t in thresholds])
         lines += ["Adaptive rendering: camera samples / relMSE / missed pixels per threshold:",
                   "", markdown_table(["method"] + [f"{t:g}" for t in thresholds], rows)]
+    budget = {m: p for m, p in methods.items() if p["kind"] == "budget"}
+    if budget:
+        budgets = sorted({b for p in budget.values() for b in p["budget"]})
+        rows = []
+        for method, p in budget.items():
+            cells = {b: f"{s / 1e3:.0f}K / {e:.5f} / {est:.5f} / {f:.4f}" for b, s, e, est, f
+                     in zip(p["budget"], p["samples"], p["relmse"], p["estimated_relmse"],
+                            p["flip"])}
+            rows.append([method] + [cells.get(b, "") for b in budgets])
+        lines += ["Budget rule: camera samples / relMSE / estimated relMSE / FLIP per budget "
+                  "(mean spp):", "", markdown_table(["method"] + [f"{b:g}" for b in budgets],
+                                                    rows)]
     return lines
 
 
@@ -175,6 +226,12 @@ def report(rows: list[dict], out: Path) -> None:
              + f" pixels, seeds {', '.join(map(str, seeds))}, reference `independent` at "
              f"{', '.join(map(str, ref_spp))} spp; {len(rows)} jobs (`rows.json`). Errors are "
              "means over seeds.", "", "## Verdict", ""]
+    budget_lines = _budget_verdict(headline)
+    if budget_lines:
+        lines += ["The budget rule at equal error, as a speedup in samples (above 1: it needs "
+                  "fewer; a tie within "
+                  f"{verdicts.tie_band(equal_error.TOLERANCE['samples'])}):", "",
+                  *budget_lines, ""]
     lines += _verdict(per_scene, pixels) + ["", READING, ""]
     lines += [equal_error.report(rows, out), ""]
     for scene, methods in per_scene.items():

@@ -4,15 +4,18 @@ Pure functions over the result rows of a sweep (one dict per rendered job, with 
 :data:`ROW_KEYS`; see ``docs/comparison.md``), so the analysis is tested without rendering:
 
 - :func:`curves`: per scene and method, the mean over seeds of samples, seconds, relMSE and
-  FLIP at each measured point (uniform: each spp; adaptive: each threshold), sorted by cost;
+  FLIP at each measured point (uniform: each spp; adaptive: each threshold; budget: each
+  budget), sorted by cost;
 - :func:`cost_at`: the samples (or seconds) a curve needs to reach a target error, by
   log-log interpolation between the two measured points around the first crossing,
   ``log c = log c0 + (log t - log e0) (log c1 - log c0) / (log e1 - log e0)``, exact for a
   power law ``e = a c^-k``; None when the curve never gets there (never extrapolated);
 - :func:`speedups`: per scene and metric, the costs at the targets (the error of the best
-  uniform sampler at 64 and at 256 spp) and the cost ratios of adaptive elimination to
-  uniform elimination (the paper's claim), the best uniform sampler, adaptive Sobol and
-  adaptive PMJ02;
+  uniform sampler at 64 and at 256 spp) and the cost ratios of adaptive elimination (the
+  threshold rule) to uniform elimination (the paper's claim), the best uniform sampler,
+  adaptive Sobol and adaptive PMJ02; of budget elimination to uniform elimination, the best
+  uniform sampler and adaptive elimination; and of the best budget method to the best
+  uniform sampler;
 - :func:`report` writes one figure per scene and returns the Markdown section;
   :func:`headline` the per-scene equal-error speedups for the project README.
 
@@ -35,13 +38,15 @@ from .common import save_figure
 #: Keys every row has (more may be present).
 ROW_KEYS = ("scene", "res", "kind", "sampler", "method", "spp", "threshold", "seed", "samples",
             "seconds", "relmse", "flip", "missed", "reference_spp")
-KINDS = ("uniform", "adaptive")
+KINDS = ("uniform", "adaptive", "budget")
 #: Error metrics (row key -> name in tables) and cost axes.
 METRICS = {"relmse": "relMSE", "flip": "FLIP"}
 AXES = ("samples", "seconds")
 #: Targets: the error of the best uniform sampler at these spp.
 TARGET_SPPS = (64, 256)
 OURS = "adaptive-elimination"
+#: The budget rule with the elimination sets.
+BUDGET = "budget-elimination"
 PAPER_BASELINE = "uniform-elimination"
 ADAPTIVE_RIVALS = ("adaptive-sobol", "adaptive-pmj02")
 #: Tolerance of the verdicts per axis (relative, see :mod:`render.experiments.verdicts`).
@@ -54,6 +59,7 @@ class Point:
 
     spp: int
     threshold: float | None
+    budget: float | None
     seeds: int
     samples: float
     seconds: float
@@ -102,7 +108,8 @@ def _check_row(row: dict) -> None:
 
 
 def curves(rows: list[dict]) -> dict[str, dict[str, Curve]]:
-    """``{scene: {method: Curve}}``: rows averaged over ``seed`` per (spp, threshold) point.
+    """``{scene: {method: Curve}}``: rows averaged over ``seed`` per (spp, threshold, budget)
+    point (a row without ``budget`` has none).
 
     Raises ValueError for a row without a required key or with an impossible value, for two
     rows of the same point and seed, and for a scene measured at two resolutions.
@@ -111,21 +118,22 @@ def curves(rows: list[dict]) -> dict[str, dict[str, Curve]]:
     resolutions: dict[str, set] = defaultdict(set)
     for row in rows:
         _check_row(row)
-        groups[(row["scene"], row["method"], row["kind"], row["spp"], row["threshold"])].append(row)
+        groups[(row["scene"], row["method"], row["kind"], row["spp"], row["threshold"],
+                row.get("budget"))].append(row)
         resolutions[row["scene"]].add(row["res"])
     for scene, res in resolutions.items():
         if len(res) > 1:
             raise ValueError(f"scene {scene!r} has rows at resolutions {sorted(res)}: compare "
                              "one resolution at a time")
     points: dict[tuple, list[Point]] = defaultdict(list)
-    for (scene, method, kind, spp, threshold), group in groups.items():
+    for (scene, method, kind, spp, threshold, budget), group in groups.items():
         seeds = [r["seed"] for r in group]
         if len(set(seeds)) != len(seeds):
-            raise ValueError(f"{scene} {method} spp={spp} threshold={threshold}: seed listed "
-                             f"twice in {sorted(seeds)}")
+            raise ValueError(f"{scene} {method} spp={spp} threshold={threshold} budget={budget}: "
+                             f"seed listed twice in {sorted(seeds)}")
         means = {k: float(np.mean([r[k] for r in group]))
                  for k in ("samples", "seconds", *METRICS)}
-        points[(scene, method, kind)].append(Point(spp, threshold, len(group), **means))
+        points[(scene, method, kind)].append(Point(spp, threshold, budget, len(group), **means))
     out: dict[str, dict[str, Curve]] = defaultdict(dict)
     for (scene, method, kind), pts in sorted(points.items()):
         pts.sort(key=lambda p: (p.samples, p.seconds))
@@ -192,21 +200,43 @@ def best_uniform(per_method: dict[str, Curve], spp: int,
     return method, error
 
 
-def _verdict(costs: dict[str, dict[str, Reach]], against: str, axis: str) -> verdicts.Verdict:
-    """Adaptive elimination's cost against ``against``'s on ``axis`` (lower wins)."""
-    return verdicts.compare_costs(costs[OURS][axis].cost, costs[against][axis].cost,
-                                  tolerance=TOLERANCE[axis], subject=OURS, against=against,
+def _verdict(costs: dict[str, dict[str, Reach]], subject: str, against: str,
+             axis: str) -> verdicts.Verdict:
+    """``subject``'s cost against ``against``'s on ``axis`` (lower wins)."""
+    return verdicts.compare_costs(costs[subject][axis].cost, costs[against][axis].cost,
+                                  tolerance=TOLERANCE[axis], subject=subject, against=against,
                                   quantity=axis)
 
 
+def best_of(costs: dict[str, dict[str, Reach]], kind: str, *, axis: str = "samples",
+            exclude: tuple[str, ...] = ()) -> str | None:
+    """The method of ``kind`` that reaches the target at the least cost (else the one that
+    came closest); None when there is none."""
+    methods = [m for m in costs if m.startswith(kind + "-") and m not in exclude]
+    return min(methods, key=lambda m: _rank(costs[m][axis]) + (m,), default=None)
+
+
+def _subjects(costs: dict, best_method: str, best_budget: str | None) -> dict:
+    """Who is compared with whom: ``{subject: (against, ...)}`` of the methods present."""
+    wanted = {OURS: (PAPER_BASELINE, best_method, *ADAPTIVE_RIVALS),
+              BUDGET: (PAPER_BASELINE, best_method, OURS)}
+    if best_budget is not None:
+        wanted.setdefault(best_budget, (best_method,))
+    return {subject: tuple(a for a in dict.fromkeys(against) if a in costs and a != subject)
+            for subject, against in wanted.items() if subject in costs}
+
+
 def speedups(per_method: dict[str, Curve], metric: str = "relmse") -> list[dict]:
-    """Per target of :data:`TARGET_SPPS`: each method's cost and adaptive elimination's ratios.
+    """Per target of :data:`TARGET_SPPS`: each method's cost and the cost ratios.
 
     Each entry: ``spp``, ``target`` (the error), ``best_uniform`` (the method that sets it),
-    ``costs`` ``{method: {axis: Reach}}`` and ``ratios`` ``{against: {axis: Verdict}}`` for
-    ``against`` in uniform elimination, the best uniform method and the adaptive rivals
-    present; a verdict's ratio is cost(adaptive elimination) / cost(against), below 1 means
-    adaptive elimination needs less.
+    ``best_budget`` (the budget method with the fewest samples there, or None), ``costs``
+    ``{method: {axis: Reach}}`` and ``ratios`` ``{subject: {against: {axis: Verdict}}}``:
+    adaptive elimination against uniform elimination, the best uniform method and the
+    adaptive rivals; budget elimination against uniform elimination, the best uniform method
+    and adaptive elimination; the best budget method against the best uniform one (those
+    present). A verdict's ratio is cost(subject) / cost(against): below 1 the subject needs
+    less.
     """
     out = []
     for spp in TARGET_SPPS:
@@ -216,13 +246,12 @@ def speedups(per_method: dict[str, Curve], metric: str = "relmse") -> list[dict]
         best_method, target = best
         costs = {m: {axis: reach(c, target, axis=axis, metric=metric) for axis in AXES}
                  for m, c in per_method.items()}
-        ratios = {}
-        if OURS in costs:
-            for against in dict.fromkeys((PAPER_BASELINE, best_method, *ADAPTIVE_RIVALS)):
-                if against in costs and against != OURS:
-                    ratios[against] = {axis: _verdict(costs, against, axis) for axis in AXES}
+        best_budget = best_of(costs, "budget")
+        ratios = {subject: {against: {axis: _verdict(costs, subject, against, axis)
+                                      for axis in AXES} for against in againsts}
+                  for subject, againsts in _subjects(costs, best_method, best_budget).items()}
         out.append({"spp": spp, "target": target, "best_uniform": best_method,
-                    "costs": costs, "ratios": ratios})
+                    "best_budget": best_budget, "costs": costs, "ratios": ratios})
     return out
 
 
@@ -235,38 +264,44 @@ def _speedup(ours: float | None, theirs: float | None) -> float | None:
     return theirs / ours if ours is not None and theirs is not None else None
 
 
-def headline(rows: list[dict]) -> list[dict]:
-    """Per scene and relMSE target: equal-error speedups of adaptive elimination.
+def _against(costs: dict, subject: str, against: str | None) -> dict | None:
+    """``{axis: {"speedup", "word"}}`` of ``subject`` against ``against`` (None: absent)."""
+    if against is None or against not in costs or subject not in costs:
+        return None
+    return {axis: {"speedup": _speedup(costs[subject][axis].cost, costs[against][axis].cost),
+                   "word": _verdict(costs, subject, against, axis).word} for axis in AXES}
 
-    A speedup is cost(other) / cost(adaptive elimination) (above 1: adaptive elimination
-    needs less), in samples and in seconds, against uniform elimination, the best uniform
-    method and the best adaptive competitor (the adaptive method of another sampler that
-    needs the fewest samples; None when there is none). ``word`` is the verdict on each axis
-    ("wins", "ties", "loses", "undecided"); a speedup is None where a cost is not reached.
-    Scenes without ``adaptive-elimination`` rows are left out. JSON-serializable.
+
+def headline(rows: list[dict]) -> list[dict]:
+    """Per scene, metric (relMSE, FLIP) and target: the equal-error speedups.
+
+    A speedup is cost(other) / cost(subject) (above 1: the subject needs less), in samples
+    and in seconds, with the verdict's ``word`` on each axis ("wins", "ties", "loses",
+    "undecided"); None where a cost is not reached. Subjects: adaptive elimination (the
+    threshold rule) against uniform elimination, the best uniform method and the best
+    adaptive competitor (the adaptive method of another sampler that needs the fewest
+    samples); budget elimination against the best uniform method and adaptive elimination;
+    the best budget method against the best uniform one. JSON-serializable.
     """
     out = []
     for scene, per_method in curves(rows).items():
-        if OURS not in per_method:
-            continue
-        for entry in speedups(per_method):
-            costs = entry["costs"]
-            rivals = [m for m in costs if _is_rival(m)]
-            best_adaptive = min(rivals, key=lambda m: _rank(costs[m]["samples"]) + (m,),
-                                default=None)
-            row = {"scene": scene, "metric": "relmse", "target_spp": entry["spp"],
-                   "target": entry["target"], "best_uniform": entry["best_uniform"],
-                   "best_adaptive": best_adaptive}
-            for key, against in (("vs_uniform_elimination", PAPER_BASELINE),
-                                 ("vs_best_uniform", entry["best_uniform"]),
-                                 ("vs_best_adaptive", best_adaptive)):
-                if against is None or against not in costs:
-                    row[key] = None
-                    continue
-                row[key] = {axis: {
-                    "speedup": _speedup(costs[OURS][axis].cost, costs[against][axis].cost),
-                    "word": _verdict(costs, against, axis).word} for axis in AXES}
-            out.append(row)
+        for metric in METRICS:
+            for entry in speedups(per_method, metric):
+                costs = entry["costs"]
+                rivals = [m for m in costs if _is_rival(m)]
+                best_adaptive = min(rivals, key=lambda m: _rank(costs[m]["samples"]) + (m,),
+                                    default=None)
+                best_method, best_budget = entry["best_uniform"], entry["best_budget"]
+                out.append({
+                    "scene": scene, "metric": metric, "target_spp": entry["spp"],
+                    "target": entry["target"], "best_uniform": best_method,
+                    "best_adaptive": best_adaptive, "best_budget": best_budget,
+                    "vs_uniform_elimination": _against(costs, OURS, PAPER_BASELINE),
+                    "vs_best_uniform": _against(costs, OURS, best_method),
+                    "vs_best_adaptive": _against(costs, OURS, best_adaptive),
+                    "budget_vs_best_uniform": _against(costs, BUDGET, best_method),
+                    "budget_vs_threshold": _against(costs, BUDGET, OURS),
+                    "best_budget_vs_best_uniform": _against(costs, best_budget, best_method)})
     return out
 
 
@@ -309,22 +344,38 @@ def _table(per_method: dict[str, Curve], metric: str) -> list[str]:
     for method in per_method:
         lines.append(f"| {method} | " + " | ".join(
             _fmt_cost(e["costs"][method][axis], axis) for e in entries for axis in AXES) + " |")
-    if OURS not in per_method:
-        return lines + ["", f"`{OURS}` was not measured: no ratios.", ""]
-    lines += ["", f"Cost ratio `{OURS}` / method (below 1: `{OURS}` needs less; - where "
-              "the method is not the best uniform one at that target):", "",
-              "| against | " + " | ".join(heads) + " |", "|---|" + "---:|" * len(heads)]
-    best = {e["best_uniform"] for e in entries}
-    for against in dict.fromkeys((PAPER_BASELINE, *sorted(best), *ADAPTIVE_RIVALS)):
-        role = "; ".join(r for r, member in (("the paper's claim", against == PAPER_BASELINE),
-                                             ("best uniform", against in best),
-                                             ("adaptive rival", against in ADAPTIVE_RIVALS))
-                         if member)
-        cells = [_fmt_ratio(e["ratios"][against][axis]) if against in e["ratios"]
-                 else ("-" if against in per_method else "not measured")
-                 for e in entries for axis in AXES]
-        lines.append(f"| `{against}` ({role}) | " + " | ".join(cells) + " |")
+    subjects = list(dict.fromkeys(subject for e in entries for subject in e["ratios"]))
+    if not subjects:
+        return lines + ["", f"Neither `{OURS}` nor `{BUDGET}` was measured: no ratios.", ""]
+    for subject in subjects:
+        lines += _ratio_table(entries, subject, heads)
     return lines + [""]
+
+
+def _role(subject: str, against: str, entries: list[dict]) -> str:
+    """Why ``against`` is compared with ``subject`` (the row label's brackets)."""
+    best = {e["best_uniform"] for e in entries}
+    roles = (("the paper's claim", against == PAPER_BASELINE and subject == OURS),
+             ("uniform elimination", against == PAPER_BASELINE and subject != OURS),
+             ("best uniform", against in best),
+             ("adaptive rival", against in ADAPTIVE_RIVALS),
+             ("the threshold rule", against == OURS))
+    return "; ".join(r for r, member in roles if member)
+
+
+def _ratio_table(entries: list[dict], subject: str, heads: list[str]) -> list[str]:
+    """The cost-ratio table of ``subject`` against each method it is compared with."""
+    againsts = list(dict.fromkeys(a for e in entries for a in e["ratios"].get(subject, {})))
+    lines = ["", f"Cost ratio `{subject}` / method (below 1: `{subject}` needs less; - where "
+             "the method is not compared at that target):", "",
+             "| against | " + " | ".join(heads) + " |", "|---|" + "---:|" * len(heads)]
+    for against in againsts:
+        cells = [_fmt_ratio(e["ratios"][subject][against][axis])
+                 if against in e["ratios"].get(subject, {}) else "-"
+                 for e in entries for axis in AXES]
+        lines.append(f"| `{against}` ({_role(subject, against, entries)}) | "
+                     + " | ".join(cells) + " |")
+    return lines
 
 
 def _why(v: verdicts.Verdict, ours: Reach) -> str:
@@ -338,17 +389,27 @@ def _why(v: verdicts.Verdict, ours: Reach) -> str:
 
 
 def _verdict_lines(per_method: dict[str, Curve]) -> list[str]:
-    """One computed sentence per metric and target against each method compared."""
+    """One computed sentence per metric, target, subject and method compared; and where the
+    budget rule wins on relMSE but loses on FLIP against the threshold rule, a line that
+    says so."""
     lines = []
+    by_metric = {metric: speedups(per_method, metric) for metric in METRICS}
     for metric, name in METRICS.items():
-        for e in speedups(per_method, metric):
-            for against, by_axis in e["ratios"].items():
-                parts = []
-                for axis, v in by_axis.items():
-                    parts.append(f"{v.word} on {axis} ({_why(v, e['costs'][OURS][axis])})")
-                lines.append(f"- {name} of the best uniform sampler at {e['spp']} spp "
-                             f"({e['target']:.4g}): `{OURS}` against `{against}`: "
-                             + ", ".join(parts) + ".")
+        for e in by_metric[metric]:
+            for subject, by_against in e["ratios"].items():
+                for against, by_axis in by_against.items():
+                    parts = [f"{v.word} on {axis} ({_why(v, e['costs'][subject][axis])})"
+                             for axis, v in by_axis.items()]
+                    lines.append(f"- {name} of the best uniform sampler at {e['spp']} spp "
+                                 f"({e['target']:.4g}): `{subject}` against `{against}`: "
+                                 + ", ".join(parts) + ".")
+    for rel, flip in zip(by_metric["relmse"], by_metric["flip"]):
+        pair = [e["ratios"].get(BUDGET, {}).get(OURS, {}).get("samples") for e in (rel, flip)]
+        if None not in pair:
+            mixed = verdicts.error_against_evenness(*pair, subject=f"`{BUDGET}`",
+                                                    against=f"`{OURS}`")
+            if mixed is not None:
+                lines.append(f"- At the {rel['spp']}-spp targets: {mixed}")
     return lines
 
 

@@ -8,7 +8,12 @@ Runs, all on the same scene and resolution:
 - ``adaptive_ordered``: :func:`render.adaptive` with the same progressively ordered sets;
 - ``adaptive_unordered``: the same sets served in a random order (``ordered=false``), same
   threshold: the paper's control, where the error estimate should fail;
-- ``adaptive_independent``, ``adaptive_ldsampler``: the adaptive loop with Mitsuba's samplers.
+- ``adaptive_independent``, ``adaptive_ldsampler``: the adaptive loop with Mitsuba's samplers;
+- ``budget_ordered``: the budget rule (:mod:`render.allocation`) with the ordered sets, its
+  budget the mean spp that ``adaptive_ordered`` took: the same samples, allocated for the
+  least estimated relMSE;
+- ``target_ordered``: the target rule with the ordered sets, its target ``uniform``'s true
+  relMSE: the samples it takes to get there by its own estimate, beside its true error.
 
 Each render runs once cold (kernels compiled on first use), then ``WARM_REPEATS`` more times,
 interleaved with the other renders; ``seconds`` is the fastest warm run (the machine is
@@ -30,7 +35,8 @@ from tqdm import tqdm
 
 from .. import images
 from . import metrics, scenes, verdicts
-from ..adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, adaptive, check_levels
+from ..adaptive import adaptive
+from ..plan import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, Plan
 from .common import (REFERENCE_CHUNK, Run, markdown_table, prepare_output, reference,
                      sampler_plugin, save_figure, score)
 
@@ -46,10 +52,14 @@ ADAPTIVE_RUNS = {
     "adaptive_independent": "independent",
     "adaptive_ldsampler": "ldsampler",
 }
-RUN_NAMES = ("reference", "uniform", *ADAPTIVE_RUNS)
+#: Runs of the budget and target rules, with the ordered sets.
+ALLOCATED_RUNS = ("budget_ordered", "target_ordered")
+RUN_NAMES = ("reference", "uniform", *ADAPTIVE_RUNS, *ALLOCATED_RUNS)
 #: Fields of every run in ``summary.json``: the issue's, plus ``flip_8bit`` (FLIP on the
-#: 8-bit PNG previews, for comparison with ``flip``, taken before rounding).
-RUN_FIELDS = ("samples", "seconds", "seconds_cold", "relmse", "flip", "missed", "flip_8bit")
+#: 8-bit PNG previews, for comparison with ``flip``, taken before rounding), and for the
+#: budget and target rules their estimated relMSE and predicted gain.
+RUN_FIELDS = ("samples", "seconds", "seconds_cold", "relmse", "flip", "missed", "flip_8bit",
+              "estimated_relmse", "predicted_gain")
 #: Error heat maps span [0, ERROR_MAP_RANGE * threshold]: bright means far above the threshold.
 ERROR_MAP_RANGE = 4.0
 
@@ -57,8 +67,8 @@ ERROR_MAP_RANGE = 4.0
 def timed_runs(renders: dict[str, Callable[[Callable | None], tuple]]) -> dict[str, Run]:
     """Run every render once cold (with its progress bar), then time them warm.
 
-    ``renders[name](progress)`` renders and returns ``(image, spp)``; ``progress`` is a
-    per-level callback or None. The warm runs are interleaved, ``WARM_REPEATS`` rounds over
+    ``renders[name](progress)`` renders and returns ``(image, spp)`` or ``(image, spp,
+    prediction)``; ``progress`` is a per-level callback or None. The warm runs are interleaved, ``WARM_REPEATS`` rounds over
     all renders, and each keeps its fastest: on a shared machine a slow spell then hits
     every configuration alike instead of one of them.
     """
@@ -66,26 +76,28 @@ def timed_runs(renders: dict[str, Callable[[Callable | None], tuple]]) -> dict[s
     for name, render_fn in renders.items():
         with tqdm(desc=name, unit="level") as bar:
             t0 = time.perf_counter()
-            image, spp = render_fn(lambda *_: bar.update())
-            cold[name] = (image, spp, time.perf_counter() - t0)
+            image, spp, *prediction = render_fn(lambda *_: bar.update())
+            cold[name] = (image, spp, time.perf_counter() - t0, prediction)
     best = {name: math.inf for name in renders}
     for _ in tqdm(range(WARM_REPEATS), desc="warm timing", unit="round"):
         for name, render_fn in renders.items():
             t0 = time.perf_counter()
             render_fn(None)
             best[name] = min(best[name], time.perf_counter() - t0)
-    return {name: Run(image, spp, best[name], seconds) for name, (image, spp, seconds)
-            in cold.items()}
+    return {name: Run(image, spp, best[name], seconds, *prediction)
+            for name, (image, spp, seconds, prediction) in cold.items()}
 
 
-def scores(run: Run, ref: np.ndarray, *, max_spp: int, threshold: float) -> dict:
-    """The ``summary.json`` entry of one run."""
+def scores(run: Run, ref: np.ndarray, *, max_spp: int, threshold: float | None) -> dict:
+    """The ``summary.json`` entry of one run (``missed`` None without a threshold)."""
     return {
         "samples": int(run.spp.sum()),
         "seconds": round(run.seconds, 4),
         "seconds_cold": round(run.seconds_cold, 4),
         **score(run.image, ref, run.spp, max_spp=max_spp, threshold=threshold),
         "flip_8bit": metrics.flip(run.image, ref, rounded=True),
+        "estimated_relmse": run.predicted_error,
+        "predicted_gain": run.predicted_gain,
     }
 
 
@@ -110,7 +122,7 @@ def comparison_figure(path: Path, runs: dict[str, Run], ref: np.ndarray, *, max_
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm, Normalize
 
-    names = list(ADAPTIVE_RUNS)
+    names = [n for n in (*ADAPTIVE_RUNS, *ALLOCATED_RUNS) if n in runs]
     fig, axes = plt.subplots(2, len(names), figsize=(3.2 * len(names) + 1.2, 6.6),
                              squeeze=False, layout="constrained")
     vmax = ERROR_MAP_RANGE * max(threshold, 1e-3)
@@ -135,18 +147,51 @@ def table(summary: dict) -> str:
     """Markdown table of a summary, with each run's ratios to ``uniform``."""
     runs, base = summary["runs"], summary["runs"]["uniform"]
     header = ("run", "samples", "% of uniform", "seconds (warm)", "% of uniform",
-              "seconds (cold)", "relMSE", "x uniform", "FLIP", "x uniform", "missed",
-              "FLIP 8-bit", "x uniform")
+              "seconds (cold)", "relMSE", "x uniform", "estimated relMSE", "FLIP",
+              "x uniform", "missed", "FLIP 8-bit", "x uniform")
     rows = []
     for name, r in runs.items():
         x = {k: _ratio(r[k], base[k]) for k in ("samples", "seconds", "relmse", "flip",
                                                  "flip_8bit")}
+        estimated = r.get("estimated_relmse")
         rows.append((name, f"{r['samples']:,}", f"{100 * x['samples']:.1f}",
                      f"{r['seconds']:.3f}", f"{100 * x['seconds']:.1f}",
                      f"{r['seconds_cold']:.3f}", f"{r['relmse']:.5f}", f"{x['relmse']:.3f}",
-                     f"{r['flip']:.4f}", f"{x['flip']:.3f}", f"{100 * r['missed']:.2f}%",
+                     "" if estimated is None else f"{estimated:.5f}",
+                     f"{r['flip']:.4f}", f"{x['flip']:.3f}",
+                     "" if r["missed"] is None else f"{100 * r['missed']:.2f}%",
                      f"{r['flip_8bit']:.4f}", f"{x['flip_8bit']:.3f}"))
     return markdown_table(header, rows)
+
+
+def _allocated_lines(runs: dict, tol: float) -> list[str]:
+    """Verdicts of the budget run against the threshold run and uniform, and the target run's
+    estimated and true error."""
+    lines = []
+    budget, ours = runs["budget_ordered"], runs["adaptive_ordered"]
+    for against in ("adaptive_ordered", "uniform"):
+        found = {}
+        for key, name, fmt in (("relmse", "relMSE", ".5f"), ("flip", "FLIP", ".4f")):
+            found[key] = verdicts.compare(budget[key], runs[against][key], tolerance=tol,
+                                          subject="`budget_ordered`", against=f"`{against}`",
+                                          quantity=name, fmt=fmt)
+            lines.append("- " + found[key].sentence)
+        mixed = verdicts.error_against_evenness(found["relmse"], found["flip"],
+                                                subject="`budget_ordered`",
+                                                against=f"`{against}`")
+        lines += [] if mixed is None else ["- " + mixed]
+    lines.append(f"- `budget_ordered` spent {budget['samples']:,} samples "
+                 f"({100 * _ratio(budget['samples'], ours['samples']):.1f}% of "
+                 f"`adaptive_ordered`'s) and predicted a gain of "
+                 f"{budget['predicted_gain']:.2f}x over uniform rendering with them.")
+    target = runs["target_ordered"]
+    lines.append(
+        f"- `target_ordered` aimed at `uniform`'s relMSE ({runs['uniform']['relmse']:.5f}): it "
+        f"stopped at an estimated relMSE of {target['estimated_relmse']:.5f} with "
+        f"{100 * _ratio(target['samples'], runs['uniform']['samples']):.1f}% of `uniform`'s "
+        f"samples; its true relMSE is {target['relmse']:.5f} "
+        f"({_ratio(target['relmse'], target['estimated_relmse']):.2f}x the estimate).")
+    return lines
 
 
 def readme(summary: dict, *, estimator: str, min_spp: int, reference_spp: int,
@@ -167,8 +212,9 @@ def readme(summary: dict, *, estimator: str, min_spp: int, reference_spp: int,
             verdict_lines.append("- " + verdicts.compare(
                 ours[key], runs[other][key], tolerance=tol, subject="`adaptive_ordered`",
                 against=f"`{other}`", quantity=name, fmt=fmt).sentence)
+    verdict_lines += _allocated_lines(runs, tol)
     pics = " ".join(f"![{n}]({n}.png)" for n in ("reference", "uniform", "adaptive_ordered",
-                                                  "adaptive_unordered"))
+                                                  "adaptive_unordered", "budget_ordered"))
     return (
         f"# Adaptive progressive rendering: scene `{s['scene']}`, {s['resolution']}x"
         f"{s['resolution']}\n\n"
@@ -180,6 +226,9 @@ def readme(summary: dict, *, estimator: str, min_spp: int, reference_spp: int,
         f"above the threshold. FLIP (LDR) compares the sRGB previews before 8-bit rounding; "
         f"`FLIP 8-bit` compares the PNG files, where rounding adds contour lines in smooth "
         f"gradients. Made by `{command}`.\n\n"
+        f"`budget_ordered` has the budget rule's samples set to `adaptive_ordered`'s mean "
+        f"({s['budget']:.2f} spp); `target_ordered` renders until its estimated relMSE reaches "
+        f"`uniform`'s true relMSE.\n\n"
         f"{table(s)}\n"
         "Verdicts (computed from the table):\n\n" + "\n".join(verdict_lines) + "\n\n"
         f"Samples per pixel (top) and true relative error (bottom, 0 to "
@@ -199,7 +248,7 @@ def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: in
 
     if isinstance(res, bool) or not isinstance(res, int) or res <= 0:
         raise ValueError(f"res must be a positive integer, got {res!r}")
-    check_levels(max_spp, min_spp, threshold)
+    Plan(threshold=threshold, max_spp=max_spp, min_spp=min_spp, estimator=estimator)
     if reference_spp < REFERENCE_CHUNK or reference_spp % REFERENCE_CHUNK:
         raise ValueError(f"reference_spp must be a multiple of {REFERENCE_CHUNK}, got "
                          f"{reference_spp}")
@@ -218,24 +267,33 @@ def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: in
             progress()
         return image, np.full(image.shape[:2], max_spp)
 
-    def adaptive_with(sampler_name: str) -> Callable:
+    def adaptive_with(sampler_name: str, **rule: float) -> Callable:
         plugin_sampler = mi.load_dict({**sampler_plugin(sampler_name), "sample_count": max_spp})
+        threshold_rule = {"estimator": estimator} if "threshold" in rule else {}
 
         def run(progress: Callable | None) -> tuple:
-            result = adaptive(scene_obj, threshold=threshold, max_spp=max_spp, min_spp=min_spp,
-                              estimator=estimator, seed=seed, sampler=plugin_sampler,
+            result = adaptive(scene_obj, **rule, **threshold_rule, max_spp=max_spp,
+                              min_spp=min_spp, seed=seed, sampler=plugin_sampler,
                               callback=progress)
-            return result.image, result.spp
+            return result.image, result.spp, result.predicted_error, result.predicted_gain
         return run
 
-    renders = {"uniform": uniform,
-               **{run: adaptive_with(name) for run, name in ADAPTIVE_RUNS.items()}}
+    renders = {"uniform": uniform, **{run: adaptive_with(name, threshold=threshold)
+                                      for run, name in ADAPTIVE_RUNS.items()}}
     runs.update(timed_runs(renders))
+    ref = runs["reference"].image
+    # The same samples as the threshold rule's, and uniform's true error, as the rules' aims.
+    budget = runs["adaptive_ordered"].spp.mean()
+    runs.update(timed_runs({
+        "budget_ordered": adaptive_with("elimination", budget=float(budget)),
+        "target_ordered": adaptive_with("elimination",
+                                        target=metrics.relmse(runs["uniform"].image, ref))}))
     dr.flush_malloc_cache()
 
-    ref = runs["reference"].image
     summary = {"scene": name, "resolution": res, "max_spp": max_spp, "threshold": threshold,
-               "runs": {n: scores(r, ref, max_spp=max_spp, threshold=threshold)
+               "budget": float(budget),
+               "runs": {n: scores(r, ref, max_spp=max_spp,
+                                  threshold=None if n in ALLOCATED_RUNS else threshold)
                         for n, r in tqdm(runs.items(), desc="scoring", unit="run")}}
     for run_name, run in tqdm(runs.items(), desc="writing", unit="run"):
         write_run_images(out, run_name, run, ref, max_spp=max_spp, threshold=threshold)

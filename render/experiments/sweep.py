@@ -11,16 +11,24 @@ reference's spp and two kinds of runs::
     [uniform]                      # plain mi.render at each spp
     samplers = ["elimination", "independent"]
     spp = [4, 16, 64]
-    [adaptive]                     # render.adaptive at each threshold
+    [adaptive]                     # render.adaptive's threshold rule at each threshold
     samplers = ["elimination"]
     max_spp = 64
     min_spp = 8
     thresholds = [0.002, 0.01]     # or per scene: {dof = [...], default = [...]}
+    [budget]                       # render.adaptive's budget rule at each budget
+    samplers = ["elimination"]
+    budgets = [4, 16, 64]          # mean samples per pixel
+    max_spp = 1024
+    min_spp = 8
 
 The jobs are the grid (:func:`jobs`): scene x seed x (uniform sampler x spp | adaptive sampler
-x threshold). Each job's result is one row of the row contract (``scene``, ``res``, ``kind``,
-``sampler``, ``method``, ``spp``, ``threshold``, ``seed``, ``samples``, ``seconds``, ``relmse``,
-``flip``, ``missed``, ``reference_spp``; plus ``min_spp``, ``variant``, ``image``, ``key``).
+x threshold | budget sampler x budget). Each job's result is one row of the row contract
+(``scene``, ``res``, ``kind``, ``sampler``, ``method``, ``spp``, ``threshold``, ``budget``,
+``seed``, ``samples``, ``seconds``, ``relmse``, ``flip``, ``missed``, ``reference_spp``; plus
+``min_spp``, ``variant``, ``image``, ``key``, and for budget jobs ``estimated_relmse`` and
+``predicted_gain``). ``spp`` is the samples per pixel of a uniform job and the ``max_spp`` of
+the others.
 
 A job's key (:func:`job_key`) is the SHA-256 of its full configuration (the scene's content
 included) and of :func:`code_fingerprint`, the sources that determine its numbers. The store
@@ -60,7 +68,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .. import images
-from ..adaptive import check_levels
+from ..plan import Plan
 from ..interrupt import interrupted
 from . import scenes
 from .common import (SAMPLERS, markdown_table, prepare_output, reference, reference_path,
@@ -76,20 +84,22 @@ else:  # the standard library's TOML reader arrived in 3.11; before it, its back
 
 #: File name of the results store in the output folder.
 STORE_NAME = "sweep.sqlite"
-KINDS = ("uniform", "adaptive")
+KINDS = ("uniform", "adaptive", "budget")
 #: Sources whose change changes a job's numbers: the renderer, the experiments' rendering and
 #: scoring code and the sampler library and plugins (not the CLIs, reports or figures).
-CODE_FILES = ("render/__init__.py", "render/adaptive.py", "render/estimators.py",
-              "render/integrator.py", "render/images.py", "render/experiments/common.py",
+CODE_FILES = ("render/*.py", "render/experiments/common.py",
               "render/experiments/metrics.py", "render/experiments/scenes.py",
               "render/experiments/sweep.py", "sampler/*.py", "sampler/mitsuba/*.py")
-#: Sampler sources outside the set of :data:`CODE_FILES` (tooling that renders nothing).
-CODE_EXCLUDED = ("sampler/cli.py", "sampler/__main__.py")
-#: Keys a config may have, at the top and in its ``[uniform]`` and ``[adaptive]`` tables.
+#: Sources outside the set of :data:`CODE_FILES` (tooling that renders nothing).
+CODE_EXCLUDED = ("sampler/cli.py", "sampler/__main__.py", "render/cli.py", "render/__main__.py",
+                 "render/render_image.py", "render/interrupt.py")
+#: Keys a config may have, at the top and in its ``[uniform]``, ``[adaptive]`` and
+#: ``[budget]`` tables.
 CONFIG_KEYS = {"scenes", "res", "seeds", "reference_spp", "variant", "warm_repeats", "report",
-               "uniform", "adaptive"}
+               "uniform", "adaptive", "budget"}
 UNIFORM_KEYS = {"samplers", "spp"}
 ADAPTIVE_KEYS = {"samplers", "max_spp", "min_spp", "thresholds"}
+BUDGET_KEYS = {"samplers", "budgets", "max_spp", "min_spp"}
 REPORTS = ("table", "compare")
 #: Resources a job of a variant asks a Dask worker for (a GPU for the cuda variants).
 GPU_RESOURCES = {"GPU": 1}
@@ -112,6 +122,10 @@ class Sweep:
     max_spp: int = 64
     min_spp: int = 8
     thresholds: dict[str, tuple[float, ...]] = dataclasses.field(default_factory=dict)
+    budget_samplers: tuple[str, ...] = ()
+    budgets: tuple[float, ...] = ()
+    budget_max_spp: int = 1024
+    budget_min_spp: int = 8
 
     def with_scenes(self, names: Sequence[str]) -> Sweep:
         """The same sweep on ``names`` only (each must be one of its scenes)."""
@@ -138,6 +152,7 @@ class Job:
     reference_spp: int
     variant: str
     warm_repeats: int
+    budget: float | None = None
 
     @property
     def method(self) -> str:
@@ -230,10 +245,11 @@ def parse_config(data: dict) -> Sweep:
         _known([data["report"]], REPORTS, "report")
         fields["report"] = data["report"]
     uniform, adaptive_ = data.get("uniform", {}), data.get("adaptive", {})
-    if not isinstance(uniform, dict) or not isinstance(adaptive_, dict):
-        raise TypeError("uniform and adaptive must be tables")
-    if not uniform and not adaptive_:
-        raise ValueError("the sweep has neither [uniform] nor [adaptive] runs")
+    budget_ = data.get("budget", {})
+    if not all(isinstance(t, dict) for t in (uniform, adaptive_, budget_)):
+        raise TypeError("uniform, adaptive and budget must be tables")
+    if not uniform and not adaptive_ and not budget_:
+        raise ValueError("the sweep has no [uniform], [adaptive] or [budget] runs")
     if uniform:
         _known(sorted(set(uniform) - UNIFORM_KEYS), sorted(UNIFORM_KEYS), "uniform key")
         fields["uniform_samplers"] = _names(uniform.get("samplers"), "uniform.samplers")
@@ -248,10 +264,30 @@ def parse_config(data: dict) -> Sweep:
         _known(fields["adaptive_samplers"], list(SAMPLERS), "sampler")
         max_spp = _int(adaptive_.get("max_spp", Sweep.max_spp), "adaptive.max_spp", minimum=1)
         min_spp = _int(adaptive_.get("min_spp", Sweep.min_spp), "adaptive.min_spp", minimum=1)
-        check_levels(max_spp, min_spp, 0.0)
+        Plan(threshold=0.0, max_spp=max_spp, min_spp=min_spp)
         fields.update(max_spp=max_spp, min_spp=min_spp,
                       thresholds=_thresholds(adaptive_.get("thresholds"), scene_names))
+    if budget_:
+        fields.update(_budget_fields(budget_))
     return Sweep(**fields)
+
+
+def _budget_fields(table: dict) -> dict:
+    """The :class:`Sweep` fields of a ``[budget]`` table (every budget checked as a plan)."""
+    _known(sorted(set(table) - BUDGET_KEYS), sorted(BUDGET_KEYS), "budget key")
+    samplers = _names(table.get("samplers"), "budget.samplers")
+    _known(samplers, list(SAMPLERS), "sampler")
+    max_spp = _int(table.get("max_spp", Sweep.budget_max_spp), "budget.max_spp", minimum=1)
+    min_spp = _int(table.get("min_spp", Sweep.budget_min_spp), "budget.min_spp", minimum=1)
+    budgets = table.get("budgets")
+    if not isinstance(budgets, list) or not budgets:
+        raise TypeError("budget.budgets must be a non-empty list of numbers")
+    for b in budgets:
+        if isinstance(b, bool) or not isinstance(b, (int, float)):
+            raise TypeError(f"budget.budgets must hold numbers, got {b!r}")
+        Plan(budget=float(b), max_spp=max_spp, min_spp=min_spp)
+    return {"budget_samplers": samplers, "budgets": tuple(float(b) for b in budgets),
+            "budget_max_spp": max_spp, "budget_min_spp": min_spp}
 
 
 def load_config(path: str | Path) -> Sweep:
@@ -276,7 +312,8 @@ def load_config(path: str | Path) -> Sweep:
 
 
 def jobs(sweep: Sweep) -> list[Job]:
-    """Every job of the grid, in a fixed order (scene, seed, kind, sampler, spp/threshold)."""
+    """Every job of the grid, in a fixed order (scene, seed, kind, sampler, spp, threshold
+    or budget)."""
     out = []
     for scene in sweep.scenes:
         scene_hash = scenes.fingerprint(scenes.scene_file(scene)[1])
@@ -290,6 +327,9 @@ def jobs(sweep: Sweep) -> list[Job]:
             out += [Job(kind="adaptive", sampler=s, spp=sweep.max_spp, threshold=t,
                         min_spp=sweep.min_spp, seed=seed, **common)
                     for s in sweep.adaptive_samplers for t in sweep.thresholds.get(scene, ())]
+            out += [Job(kind="budget", sampler=s, spp=sweep.budget_max_spp, threshold=None,
+                        min_spp=sweep.budget_min_spp, seed=seed, budget=b, **common)
+                    for s in sweep.budget_samplers for b in sweep.budgets]
     return out
 
 
@@ -397,24 +437,26 @@ def render_reference(scene: str, res: int, spp: int, variant: str, cache: str) -
     return str(reference_path(xml, name, res=res, spp=spp, cache=Path(cache)))
 
 
-def _renderer(job: Job, xml: str) -> Callable[[], tuple[np.ndarray, np.ndarray]]:
-    """A function that renders ``job`` once and returns ``(image, spp per pixel)``."""
+def _renderer(job: Job, xml: str) -> Callable[[], tuple]:
+    """A function that renders ``job`` once and returns ``(image, spp per pixel, estimated
+    relMSE, predicted gain)`` (the last two None but for budget jobs)."""
     from ..adaptive import adaptive
 
     plugin = sampler_plugin(job.sampler)
     scene = scenes.load(scenes.with_sampler(xml, plugin), res=job.res, spp=job.spp)
     if job.kind == "uniform":
-        def render() -> tuple[np.ndarray, np.ndarray]:
+        def render() -> tuple:
             image = np.asarray(mi.render(scene, spp=job.spp, seed=job.seed), dtype=np.float32)
             taken = scene.sensors()[0].sampler().sample_count()  # square-only samplers round up
-            return image, np.full(image.shape[:2], taken)
+            return image, np.full(image.shape[:2], taken), None, None
         return render
     plugin_sampler = mi.load_dict({**plugin, "sample_count": job.spp})
+    rule = {"threshold": job.threshold} if job.kind == "adaptive" else {"budget": job.budget}
 
     def render() -> tuple[np.ndarray, np.ndarray]:
-        result = adaptive(scene, threshold=job.threshold, max_spp=job.spp,
-                          min_spp=job.min_spp, seed=job.seed, sampler=plugin_sampler)
-        return result.image, result.spp
+        result = adaptive(scene, **rule, max_spp=job.spp, min_spp=job.min_spp, seed=job.seed,
+                          sampler=plugin_sampler)
+        return result.image, result.spp, result.predicted_error, result.predicted_gain
     return render
 
 
@@ -436,7 +478,7 @@ def run_job(job: Job, key: str, reference_exr: str, out: str, code: str) -> dict
     ref = images.read_exr(reference_exr)
     with _quiet_mitsuba():
         render = _renderer(job, xml)
-        image, spp = render()
+        image, spp, estimated, gain = render()
         seconds = math.inf
         for _ in range(job.warm_repeats):
             t0 = time.perf_counter()
@@ -445,11 +487,13 @@ def run_job(job: Job, key: str, reference_exr: str, out: str, code: str) -> dict
     image_path = Path("images") / job.scene / f"{job.method}-{key}.exr"
     images.write_exr(Path(out) / image_path, image)
     return {"scene": job.scene, "res": job.res, "kind": job.kind, "sampler": job.sampler,
-            "method": job.method, "spp": job.spp, "threshold": job.threshold, "seed": job.seed,
-            "samples": int(spp.sum()), "seconds": seconds,
+            "method": job.method, "spp": job.spp, "threshold": job.threshold,
+            "budget": job.budget, "seed": job.seed, "samples": int(spp.sum()),
+            "seconds": seconds,
             **score(image, ref, spp, max_spp=job.spp, threshold=job.threshold),
             "reference_spp": job.reference_spp, "min_spp": job.min_spp,
-            "variant": job.variant, "image": image_path.as_posix(), "key": key}
+            "variant": job.variant, "image": image_path.as_posix(), "key": key,
+            "estimated_relmse": estimated, "predicted_gain": gain}
 
 
 class _Deferred:
@@ -613,7 +657,8 @@ def _check_samplers(sweep: Sweep) -> None:
         setup(sweep.variant)
     except (ImportError, RuntimeError, AttributeError):
         return
-    names = sorted(set(sweep.uniform_samplers) | set(sweep.adaptive_samplers))
+    names = sorted(set(sweep.uniform_samplers) | set(sweep.adaptive_samplers)
+                   | set(sweep.budget_samplers))
     missing = unavailable_samplers(names)
     if missing:
         available = [n for n in SAMPLERS if n not in unavailable_samplers([n])]
@@ -734,16 +779,22 @@ def write_rows(rows: list[dict], out: Path) -> None:
 def report_table(rows: list[dict], out: Path) -> None:
     """The generic report: ``rows.json`` and a README.md with one table line per row."""
     write_rows(rows, out)
-    header = ("scene", "method", "spp", "threshold", "seed", "samples", "seconds", "relMSE",
-              "FLIP", "missed")
-    lines = [(r["scene"], r["method"], r["spp"], "" if r["threshold"] is None
-              else f"{r['threshold']:g}", r["seed"], f"{r['samples']:,}", f"{r['seconds']:.3f}",
-              f"{r['relmse']:.5f}", f"{r['flip']:.4f}",
-              "" if r["missed"] is None else f"{100 * r['missed']:.2f}%") for r in rows]
+    header = ("scene", "method", "spp", "threshold", "budget", "seed", "samples", "seconds",
+              "relMSE", "estimated relMSE", "FLIP", "missed")
+
+    def cell(value, fmt: str) -> str:
+        return "" if value is None else format(value, fmt)
+
+    lines = [(r["scene"], r["method"], r["spp"], cell(r["threshold"], "g"),
+              cell(r.get("budget"), "g"), r["seed"], f"{r['samples']:,}",
+              f"{r['seconds']:.3f}", f"{r['relmse']:.5f}", cell(r.get("estimated_relmse"), ".5f"),
+              f"{r['flip']:.4f}", "" if r["missed"] is None else f"{100 * r['missed']:.2f}%")
+             for r in rows]
     images.write_text(Path(out) / "README.md",
                       f"# Sweep\n\n{len(rows)} jobs; `seconds` is the fastest warm render, "
-                      "relMSE and FLIP against the `independent` reference.\n\n"
-                      + markdown_table(header, lines, align="llrrrrrrrr"))
+                      "relMSE and FLIP against the `independent` reference; `spp` is the most "
+                      "a pixel of an adaptive or budget job takes.\n\n"
+                      + markdown_table(header, lines, align="llrrrrrrrrrr"))
 
 
 def stored_rows(sweep: Sweep, out: str | Path) -> list[dict]:

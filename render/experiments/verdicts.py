@@ -147,3 +147,20 @@ def claim(statement: str, holds: bool, evidence: str, *, source: str = "the pape
     verdict = "holds" if holds else "does not hold"
     return (f"{source[0].upper()}{source[1:]}'s observation that {statement} {verdict} here: "
             f"{evidence}.")
+
+
+def error_against_evenness(relmse: Verdict, flip: Verdict, *, subject: str,
+                           against: str) -> str | None:
+    """The reading of a method that wins on relMSE and loses on FLIP against another (None
+    otherwise): the budget rule spends samples for the least mean error, while a rule that
+    ends every pixel at the same estimated error leaves a more even noise, which FLIP, a
+    perceptual difference, may prefer."""
+    if relmse.word != "wins" or flip.word != "loses":
+        return None
+
+    def ratio(v: Verdict) -> str:
+        return "target not reached" if v.ratio is None else f"ratio {v.ratio:.3g}"
+
+    return (f"{subject} has the lower relMSE and the higher FLIP against {against}: the least "
+            f"mean error against an even noise level (relMSE {ratio(relmse)}, FLIP "
+            f"{ratio(flip)}).")

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from render.experiments import scenes
-from render.adaptive import adaptive, dilate
+from render.adaptive import adaptive
+from render.levels import dilate
 from render.estimators import EPSILON, relative_error
 
 RES = 32

@@ -25,7 +25,8 @@ def test_pixel_cost_traces_each_level_on_the_pixels_it_sampled():
     weigh every level's lanes by its measured cost (catches the random or all-pixel cost
     taken for the own one)."""
     mi.set_variant("llvm_ad_rgb")
-    from render.adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, adaptive
+    from render.adaptive import adaptive
+    from render.plan import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD
     from sampler.mitsuba import register
 
     register()

@@ -16,7 +16,10 @@ import OpenEXR
 import pytest
 
 import sampler
-from render.adaptive import Frame, Splat, adaptive, develop
+from render.adaptive import adaptive
+from render.levels import develop
+from render.splat import Group, Splat
+from render.frame import Frame
 
 VARIANTS = ["llvm_ad_rgb", "llvm_ad_spectral", "llvm_ad_mono"]
 CUDA_VARIANTS = ["cuda_ad_rgb", "cuda_ad_spectral", "cuda_ad_mono"]
@@ -93,13 +96,37 @@ def test_each_sample_is_weighted_by_one_over_its_pixels_spp():
         pixel = mi.UInt32(np.repeat(pixels, count))
         pos = mi.Point2f(mi.Float(pixel) + 0.5, mi.Float(0.5))
         value = mi.Float(np.repeat(values, count))
-        splat.add(pixel, pos, [value, value, value, mi.Float(1.0)], mi.UInt32(pixels), count,
-                  last=False)
+        splat.add(pixel, pos, [value, value, value, mi.Float(1.0)],
+                  [Group(mi.UInt32(pixels), count)], last=False)
 
     add([0, 1], 1, [a, b])  # level 1: both pixels
     add([1], 1, [b])        # level 2: B only
     add([1], 2, [b])        # level 4: B only
     image = np.asarray(develop(film, [], splat.block(mi.UInt32([1, 4]))))
+    f0, f1 = (film.rfilter().eval(0.0), film.rfilter().eval(1.0))
+    assert image[0, 0, 0] == pytest.approx((f0 * a + f1 * b) / (f0 + f1), rel=1e-5)
+    assert image[0, 1, 0] == pytest.approx((f1 * a + f0 * b) / (f0 + f1), rel=1e-5)
+
+
+def test_a_pass_of_groups_splats_each_group_from_its_own_lanes():
+    """One pass of two groups, as the budget rule traces its doublings: A's one sample at
+    lane 0, then B's three at lanes 1-3 (a group starting at lane 1). Developed as above from
+    the per-pixel means; catches a group read from lane 0 instead of its first lane, or
+    weighted by another group's spp."""
+    film = mi.load_dict({"type": "hdrfilm", "width": 2, "height": 1,
+                         "rfilter": {"type": "gaussian"}})
+    film.prepare([])
+    frame = Frame(film)
+    splat = Splat(film, frame, 4, 4, weight_index=3)
+    a, b = 1.0, 5.0
+    pixel = mi.UInt32([0, 1, 1, 1])
+    pos = mi.Point2f(mi.Float(pixel) + 0.5, mi.Float(0.5))
+    value = mi.Float([a, b, b, b])
+    # Group counts must be powers of two: B's three samples as groups of one and two.
+    groups = [Group(mi.UInt32([0]), 1, 0), Group(mi.UInt32([1]), 1, 1),
+              Group(mi.UInt32([1]), 2, 2)]
+    splat.add(pixel, pos, [value, value, value, mi.Float(1.0)], groups, last=False)
+    image = np.asarray(develop(film, [], splat.block(mi.UInt32([1, 3]))))
     f0, f1 = (film.rfilter().eval(0.0), film.rfilter().eval(1.0))
     assert image[0, 0, 0] == pytest.approx((f0 * a + f1 * b) / (f0 + f1), rel=1e-5)
     assert image[0, 1, 0] == pytest.approx((f1 * a + f0 * b) / (f0 + f1), rel=1e-5)
@@ -320,7 +347,7 @@ def test_plugin_refuses_bad_properties():
 def test_long_passes_traced_in_chunks_are_the_same_samples(rfilter, monkeypatch):
     """A pass longer than MAX_LANES lanes is traced in chunks of samples (what keeps 2^16 spp
     within memory): catches chunks that repeat or skip sample numbers."""
-    adaptive_module = importlib.import_module("render.adaptive")
+    adaptive_module = importlib.import_module("render.trace")
 
     scene = mi.load_dict(cornell(width=8, height=6, rfilter=rfilter))
     want = np.asarray(mi.render(scene, spp=16, seed=7))
@@ -340,7 +367,7 @@ def test_long_passes_traced_in_chunks_are_the_same_samples(rfilter, monkeypatch)
 
 def test_chunks_of_a_mitsuba_sampler_are_seeded_apart(monkeypatch):
     """With per-pass seeding, two chunks of one pass must not draw the same numbers."""
-    adaptive_module = importlib.import_module("render.adaptive")
+    adaptive_module = importlib.import_module("render.trace")
 
     scene = mi.load_dict(cornell(width=8, height=6, sampler_type="independent"))
     monkeypatch.setattr(adaptive_module, "MAX_LANES", 8 * 6 * 4)

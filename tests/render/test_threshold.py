@@ -10,7 +10,8 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from render.adaptive import DEFAULT_THRESHOLD, adaptive
+from render.adaptive import adaptive
+from render.plan import DEFAULT_THRESHOLD
 from render.experiments import scenes
 from sampler.mitsuba import register
 from tests.conftest import VARIANTS

@@ -21,10 +21,11 @@ def row(method, spp_mean, *, a, per_sample=1e-6, seed=0, scene="s", res=4, flip_
     samples = spp_mean * PIXELS
     return {"scene": scene, "res": res, "kind": kind, "sampler": sampler, "method": method,
             "spp": spp_mean if kind == "uniform" else 256,
-            "threshold": None if kind == "uniform" else (threshold or 1.0 / spp_mean),
+            "threshold": (threshold or 1.0 / spp_mean) if kind == "adaptive" else None,
+            "budget": spp_mean if kind == "budget" else None,
             "seed": seed, "samples": samples, "seconds": samples * per_sample,
             "relmse": a / samples, "flip": (flip_a or a) / samples,
-            "missed": None if kind == "uniform" else 0.0, "reference_spp": 4096}
+            "missed": 0.0 if kind == "adaptive" else None, "reference_spp": 4096}
 
 
 def uniform(method, a, **kw):
@@ -35,12 +36,25 @@ def adaptive(method, a, levels=THRESHOLD_LEVELS, **kw):
     return [row(method, s, a=a, per_sample=2e-6, **kw) for s in levels]
 
 
+def budget(method, a, budgets=(4, 16, 64, 256), **kw):
+    return [row(method, s, a=a, per_sample=1.5e-6, **kw) for s in budgets]
+
+
 def grid():
     """Uniform elimination a=1, uniform sobol a=0.5 (best uniform), adaptive elimination
     a=0.25, adaptive pmj02 a=0.2 (beats it), adaptive independent a=1."""
     return (uniform("uniform-elimination", 1.0) + uniform("uniform-sobol", 0.5)
             + adaptive("adaptive-elimination", 0.25) + adaptive("adaptive-pmj02", 0.2)
             + adaptive("adaptive-independent", 1.0))
+
+
+def budget_grid():
+    """:func:`grid` and the budget rule: elimination a=0.1, pmj02 a=0.08 (the best)."""
+    return grid() + budget("budget-elimination", 0.1) + budget("budget-pmj02", 0.08)
+
+
+def relmse_headline(rows):
+    return [h for h in ee.headline(rows) if h["metric"] == "relmse"]
 
 
 def curve_of(points, method="uniform-x"):
@@ -118,7 +132,8 @@ def test_speedups_by_hand():
     assert c["adaptive-elimination"]["samples"].cost == pytest.approx(32 * PIXELS)
     assert c["uniform-elimination"]["samples"].cost == pytest.approx(128 * PIXELS)
     assert c["adaptive-pmj02"]["samples"].cost == pytest.approx(25.6 * PIXELS)
-    r = t64["ratios"]
+    assert t64["best_budget"] is None and ee.BUDGET not in t64["ratios"]
+    r = t64["ratios"]["adaptive-elimination"]
     assert r["uniform-elimination"]["samples"].ratio == pytest.approx(0.25)
     assert r["uniform-elimination"]["seconds"].ratio == pytest.approx(0.5)  # 2x per sample
     assert r["uniform-sobol"]["seconds"].word == "ties"  # 64 P x 2e-6 = 64 P x ... x 1e-6 x 2
@@ -127,12 +142,50 @@ def test_speedups_by_hand():
     assert "adaptive-sobol" not in r  # not measured
     # Target at 256 spp: uniform elimination would need 512 P > 256 P measured.
     assert t256["costs"]["uniform-elimination"]["samples"].cost is None
-    assert t256["ratios"]["uniform-elimination"]["samples"].word == "wins"
+    assert t256["ratios"]["adaptive-elimination"]["uniform-elimination"]["samples"].word == "wins"
+
+
+def test_budget_speedups_by_hand():
+    # Target 0.5 / (64 P): budget-elimination needs 0.1 / target = 12.8 P, budget-pmj02
+    # 10.24 P (the best budget method), uniform-sobol 64 P, adaptive-elimination 32 P.
+    (t64, t256) = ee.speedups(ee.curves(budget_grid())["s"])
+    assert t64["best_budget"] == "budget-pmj02"
+    r = t64["ratios"]
+    assert set(r[ee.BUDGET]) == {"uniform-elimination", "uniform-sobol", "adaptive-elimination"}
+    assert r[ee.BUDGET]["uniform-sobol"]["samples"].ratio == pytest.approx(0.2)
+    assert r[ee.BUDGET]["adaptive-elimination"]["samples"].ratio == pytest.approx(0.4)
+    assert r[ee.BUDGET]["adaptive-elimination"]["seconds"].ratio == pytest.approx(0.3)
+    assert set(r["budget-pmj02"]) == {"uniform-sobol"}
+    assert r["budget-pmj02"]["uniform-sobol"]["samples"].ratio == pytest.approx(0.16)
+    # 256-spp target 0.5 / (256 P): budget-elimination needs 51.2 P, within its 4..256 range.
+    assert t256["costs"][ee.BUDGET]["samples"].cost == pytest.approx(51.2 * PIXELS)
+
+
+def test_budget_headline_and_the_best_budget_method():
+    # Catches the best budget method picked by name or by the largest cost, and speedups
+    # inverted (other / subject, above 1 when the subject needs fewer).
+    h64, h256 = relmse_headline(budget_grid())
+    assert h64["best_budget"] == "budget-pmj02"
+    assert h64["best_budget_vs_best_uniform"]["samples"]["speedup"] == pytest.approx(6.25)
+    assert h64["budget_vs_best_uniform"]["samples"]["speedup"] == pytest.approx(5.0)
+    assert h64["budget_vs_threshold"]["samples"] == {"speedup": pytest.approx(2.5),
+                                                     "word": "wins"}
+    assert h256["budget_vs_best_uniform"]["samples"]["word"] == "wins"
+
+
+def test_budget_rule_winning_relmse_and_losing_flip_is_said():
+    # Budget elimination: relMSE a=0.1 (wins against adaptive elimination's 0.25), FLIP
+    # a=0.5 (loses against its 0.25): the verdicts name the trade; with FLIP a=0.1 they don't.
+    def text(flip_a):
+        rows = grid() + budget("budget-elimination", 0.1, flip_a=flip_a)
+        return "\n".join(ee._verdict_lines(ee.curves(rows)["s"]))
+    assert "the least mean error against an even noise level" in text(0.5)
+    assert "the least mean error against an even noise level" not in text(0.1)
 
 
 def test_headline_includes_losses():
     # Catches a headline that reports only wins or picks the weakest adaptive rival.
-    h64, h256 = ee.headline(grid())
+    h64, h256 = relmse_headline(grid())
     assert (h64["scene"], h64["target_spp"], h256["target_spp"]) == ("s", 64, 256)
     assert h64["vs_uniform_elimination"]["samples"]["speedup"] == pytest.approx(4.0)
     assert h64["vs_best_uniform"]["samples"]["speedup"] == pytest.approx(2.0)
@@ -146,7 +199,7 @@ def test_headline_includes_losses():
 def test_flipped_numbers_flip_the_headline():
     # Adaptive elimination now worse than uniform elimination: the words must follow.
     rows = uniform("uniform-elimination", 0.25) + adaptive("adaptive-elimination", 1.0)
-    (h64, _) = ee.headline(rows)
+    (h64, _) = relmse_headline(rows)
     assert h64["vs_uniform_elimination"]["samples"]["word"] == "loses"
     assert h64["vs_uniform_elimination"]["samples"]["speedup"] == pytest.approx(0.25)
 
@@ -159,10 +212,9 @@ def test_report_writes_figures_and_tables(tmp_path):
     assert "### Scene `s`" in text and "### Scene `t`" in text
     assert "| adaptive-elimination | 512.0 |" not in text  # costs are formatted in K
     assert "| not reached (best 2.000x) |" in text  # uniform-elimination at 256 spp
-    assert "`adaptive-sobol` (adaptive rival) | not measured" in text
     assert "| `uniform-elimination` (the paper's claim) | 0.25 (wins)" in text
     assert "| `uniform-sobol` (best uniform) | 0.50 (wins)" in text
-    assert "`adaptive-elimination` was not measured: no ratios." in text  # scene t
+    assert "`budget-elimination` was measured: no ratios." in text  # scene t
     assert "against `adaptive-pmj02`: loses on samples (ratio 1.25)" in text
     assert "1/1.05 to 1.05" in text  # the tolerance is stated
     assert "`uniform-elimination`: wins on samples (the other does not reach" in text
@@ -215,11 +267,11 @@ def test_bad_axis_metric_target():
 # ---- end to end: a small grid rendered for real ------------------------------------------
 
 def render_rows(scene_name="dof", *, res=32, samplers=("elimination", "independent"),
-                spps=(4, 16, 64), thresholds=(0.002, 0.01, 0.03, 0.1), seeds=(0, 1),
-                reference_spp=2048, cache=None):
+                spps=(4, 16, 64), thresholds=(0.002, 0.01, 0.03, 0.1), budgets=(6, 24),
+                seeds=(0, 1), reference_spp=2048, cache=None):
     """Rows of the sweep's format for a small grid: plain ``mi.render`` at each spp and
-    :func:`render.adaptive` (max_spp the largest spp) at each threshold, per sampler and seed,
-    all with the adaptive renderer's box filter.
+    :func:`render.adaptive.adaptive` (max_spp the largest spp) at each threshold and each
+    budget, per sampler and seed, all with the adaptive renderer's box filter.
 
     ``seconds`` is the faster of two renders after a compiling one (as the sweep does, with
     fewer repeats).
@@ -272,6 +324,14 @@ def render_rows(scene_name="dof", *, res=32, samplers=("elimination", "independe
                     "flip": metrics.flip(result.image, ref),
                     "missed": metrics.missed(result.image, ref, result.spp, max_spp=max(spps),
                                              threshold=threshold)})
+            for b in budgets:
+                result, seconds = timed(lambda: adaptive(
+                    scene, budget=b, max_spp=max(spps), seed=seed, sampler=plugin))
+                rows.append(base | {
+                    "kind": "budget", "method": f"budget-{sampler}", "spp": max(spps),
+                    "threshold": None, "budget": b, "seed": seed, "samples": result.samples,
+                    "seconds": seconds, "relmse": metrics.relmse(result.image, ref),
+                    "flip": metrics.flip(result.image, ref), "missed": None})
     return rows
 
 
@@ -292,12 +352,17 @@ def test_end_to_end_on_rendered_rows(tmp_path):
     assert uniform_errors[-1] < uniform_errors[0] / 8  # 64x the samples
     adaptive_samples = [p.samples for p in by_method["adaptive-elimination"].points]
     assert len(set(adaptive_samples)) == 4  # the thresholds span a range of costs
-    (h64,) = ee.headline(rows)  # no 256 spp target: the grid stops at 64 spp
+    (h64,) = relmse_headline(rows)  # no 256 spp target: the grid stops at 64 spp
     for key in ("vs_uniform_elimination", "vs_best_uniform", "vs_best_adaptive"):
         for axis in ee.AXES:
             speedup = h64[key][axis]["speedup"]
             assert speedup is None or 0 < speedup < 100
     assert h64["best_adaptive"] == "adaptive-independent"
+    budget_samples = [p.samples for p in by_method["budget-elimination"].points]
+    assert all(s <= b * 32 * 32 for s, b in zip(budget_samples, (6, 24)))
+    assert budget_samples[0] > 0.9 * 6 * 32 * 32  # the budget is spent, not left over
+    assert h64["best_budget"] in ("budget-elimination", "budget-independent")
+    assert h64["budget_vs_threshold"] is not None
 
 
 def test_best_adaptive_rival_that_reaches_no_target_is_the_closest():

@@ -36,7 +36,11 @@ def test_summary_has_every_run_and_field(run):
     for name, r in summary["runs"].items():
         assert set(r) == set(exp.RUN_FIELDS), name
         assert r["seconds"] > 0 and r["seconds_cold"] > 0
-        assert r["relmse"] >= 0 and 0 <= r["flip"] <= 1 and 0 <= r["missed"] <= 1
+        assert r["relmse"] >= 0 and 0 <= r["flip"] <= 1
+        if name in exp.ALLOCATED_RUNS:  # no threshold, so no missed pixels; a prediction
+            assert r["missed"] is None and r["estimated_relmse"] > 0 and r["predicted_gain"] > 0
+        else:
+            assert 0 <= r["missed"] <= 1 and r["estimated_relmse"] is None
 
 
 def test_summary_is_consistent(run):
@@ -49,6 +53,10 @@ def test_summary_is_consistent(run):
     for name in exp.ADAPTIVE_RUNS:
         assert RES * RES * 8 <= runs[name]["samples"] < runs["uniform"]["samples"], name
         assert runs[name]["relmse"] > 0
+    # The budget run spends the threshold run's mean spp, never more.
+    assert summary["budget"] == pytest.approx(runs["adaptive_ordered"]["samples"] / RES**2)
+    assert 0.9 * runs["adaptive_ordered"]["samples"] <= runs["budget_ordered"]["samples"]
+    assert runs["budget_ordered"]["samples"] <= runs["adaptive_ordered"]["samples"]
 
 
 def test_outputs_are_written(run):

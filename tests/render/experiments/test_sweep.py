@@ -105,7 +105,7 @@ def test_thresholds_per_scene():
     ({"colour": 1}, ValueError, "unknown config key 'colour'"),
     ({"adaptive": {**CONFIG["adaptive"], "max_spp": 24}}, ValueError, "power of two"),
     ({"adaptive": {**CONFIG["adaptive"], "thresholds": [-1.0]}}, ValueError, ">= 0"),
-    ({"uniform": {}, "adaptive": {}}, ValueError, "neither"),
+    ({"uniform": {}, "adaptive": {}}, ValueError, "has no"),
 ])
 def test_bad_configs_are_refused(change, error, message):
     with pytest.raises(error, match=message):

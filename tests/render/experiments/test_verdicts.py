@@ -88,15 +88,21 @@ def test_words_are_the_documented_ones():
     assert verdicts.WORDS == ("wins", "ties", "loses")
 
 
-def _summary(ordered_relmse, unordered_missed):
+def _summary(ordered_relmse, unordered_missed, budget_relmse=0.5e-3, budget_flip=0.01):
     run = {"samples": 100, "seconds": 1.0, "seconds_cold": 1.0, "relmse": 1e-3, "flip": 0.01,
-           "missed": 0.01, "flip_8bit": 0.01}
+           "missed": 0.01, "flip_8bit": 0.01, "estimated_relmse": None, "predicted_gain": None}
     runs = {name: dict(run) for name in ("reference", "uniform", "adaptive_ordered",
                                          "adaptive_unordered", "adaptive_independent",
-                                         "adaptive_ldsampler")}
+                                         "adaptive_ldsampler", "budget_ordered",
+                                         "target_ordered")}
     runs["adaptive_ordered"].update(relmse=ordered_relmse, samples=40, seconds=0.5)
     runs["adaptive_unordered"].update(missed=unordered_missed)
-    return {"scene": "dof", "resolution": 32, "max_spp": 64, "threshold": 0.0035, "runs": runs}
+    runs["budget_ordered"].update(relmse=budget_relmse, flip=budget_flip, samples=40,
+                                  missed=None, estimated_relmse=0.6e-3, predicted_gain=1.8)
+    runs["target_ordered"].update(relmse=1.2e-3, samples=30, missed=None,
+                                  estimated_relmse=0.9e-3, predicted_gain=1.5)
+    return {"scene": "dof", "resolution": 32, "max_spp": 64, "threshold": 0.0035,
+            "budget": 40 / 1024, "runs": runs}
 
 
 def test_experiment_readme_verdicts_follow_the_numbers():
@@ -113,6 +119,16 @@ def test_experiment_readme_verdicts_follow_the_numbers():
     assert "`adaptive_ordered` wins against `adaptive_unordered` on missed pixels" in good
     assert "`adaptive_ordered` loses against `uniform` on relMSE" in bad
     assert "`adaptive_ordered` loses against `adaptive_unordered` on missed pixels" in bad
+    # The budget run: computed verdicts, the relMSE/FLIP trade named only where it occurs,
+    # and the target run's estimated against its true error.
+    assert "`budget_ordered` wins against `adaptive_ordered` on relMSE" in good
+    assert "the least mean error against an even noise level" not in good
+    traded = readme(_summary(1.01e-3, 0.03, budget_flip=0.02), estimator="difference",
+                    min_spp=8, reference_spp=256, command="python -m render experiment")
+    assert ("`budget_ordered` has the lower relMSE and the higher FLIP against "
+            "`adaptive_ordered`") in traded
+    assert "its true relMSE is 0.00120 (1.33x the estimate)" in good
+    assert "with 30.0% of `uniform`'s samples" in good
 
 
 def test_claim_states_whether_it_holds():

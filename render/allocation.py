@@ -1,0 +1,243 @@
+"""Budget and target-error allocation: samples go where they lower the image's relMSE most.
+
+Model. A pixel ``i`` with ``n`` samples has the expected relMSE term ``e_i(n) = v_i / n``,
+where ``v_i`` is its term per sample: each RGB channel's sample variance over
+``mean^2 + eps^2`` (:data:`render.estimators.EPSILON`), averaged over the channels as relMSE
+averages them. For a total of ``N`` samples the allocation with the least mean relMSE is
+``n_i ~ sqrt(v_i)`` (Neyman allocation), with the mean ``(mean sqrt v)^2 P / N`` against
+uniform rendering's ``mean(v) P / N``: never more (Cauchy-Schwarz), less by the gain
+``G = mean(v) / (mean sqrt v)^2``.
+
+Levels. A pixel takes samples in powers of two, each level a prefix of its sequence.
+Doubling pixel ``i`` from ``m`` to ``2m`` samples costs ``m`` and lowers its term by
+``e_i(m) / 2``: an *item* of gain per sample ``e_i(m) / (2m)``. Along a pixel's chain of
+doublings the gain per sample falls by 4 each time, so taking items in falling order of
+gain per sample until the budget is spent is the best allocation over powers of two for the
+estimated ``v``, and it tends to ``n_i ~ sqrt(v_i)``. A round (:func:`budget_cut`,
+:func:`target_cut`) finds the gain-per-sample cut of all items that fit the budget left (or
+that reach the target) and doubles each pixel whose *first* item lies above it; the new
+samples sharpen the estimates before the next round. Keys are ``log2`` of the gain per sample
+in bins of 1/:data:`BINS_PER_OCTAVE` octave, counted per bin and level in one histogram (one
+host read a round); the bin at the cut is left out, so a round never overspends. When no first
+item fits any more, :func:`fill` gives the budget left to single doublings in falling order
+of gain per sample (ties: pixel order) while they fit, so the total never exceeds
+``budget x pixels`` and falls short of it by less than the cheapest doubling left.
+
+Estimates that do not decide on one draw. ``v_i`` comes from all of the pixel's samples so
+far (its RGB sums and squared sums), then half of it is replaced by the mean over its 3 x 3
+neighbourhood (:func:`pooled`): a pixel whose samples happen to agree still takes the level
+its neighbours need. The error estimate is calibrated once per round by
+``q = sum_i d_i^2 / sum_i v_i / n_i`` over all pixels, with ``d_i`` the relative difference of
+the pixel's mean before and after its last level: for independent samples both sums estimate
+the same error (``q ~ 1``); stratified and blue-noise sets lower the real error below
+``v / n`` and ``q`` follows it. ``q`` scales every estimate alike, so it changes the reported
+error and the target rule's stop, never the order of the items.
+
+Defensive share. The pilot gives every pixel ``max(min_spp, 2^floor(log2(share x budget)))``
+samples (:func:`pilot_level`), so whatever the estimates, no pixel has fewer and the image's
+expected error is at most uniform rendering's at the pilot's spp: with errors falling as
+``1 / n``, at most ``budget / pilot`` times uniform rendering's at the budget (8 for the default
+share 1/8).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from .estimators import EPSILON
+
+__all__ = ["BINS_PER_OCTAVE", "DEFAULT_SHARE", "OWN_WEIGHT", "Estimate", "budget_cut",
+           "estimate", "fill", "pilot_level", "pooled", "target_cut"]
+
+#: Default defensive share: the part of the budget the pilot spreads uniformly.
+DEFAULT_SHARE = 1 / 8
+#: Weight of a pixel's own ``v`` in :func:`pooled` (the rest: its 3 x 3 neighbourhood mean).
+OWN_WEIGHT = 0.5
+#: Histogram bins per octave of gain per sample.
+BINS_PER_OCTAVE = 16
+#: Octaves of gain per sample the histogram covers (keys outside are clamped to its ends).
+KEY_OCTAVES = (-64, 16)
+#: Bins between consecutive items of one pixel (gain per sample falls 4x a doubling).
+ITEM_STEP = 2 * BINS_PER_OCTAVE
+#: Levels 2^0 ... 2^16 a histogram keeps apart.
+LEVELS = 17
+_BINS = (KEY_OCTAVES[1] - KEY_OCTAVES[0]) * BINS_PER_OCTAVE
+
+
+def pilot_level(budget: float, min_spp: int, share: float = DEFAULT_SHARE) -> int:
+    """Samples of the pilot: ``min_spp`` or, where larger, the largest power of two up to
+    ``share x budget``; at most the largest power of two up to ``budget / 2`` (half the
+    budget stays for the allocation), and at least 1."""
+    floor_share = 1 << max(0, math.floor(math.log2(share * budget))) if share * budget >= 1 else 1
+    half = 1 << max(0, math.floor(math.log2(budget / 2))) if budget >= 2 else 1
+    return max(1, min(max(min_spp, floor_share), half))
+
+
+def neighbourhood_mean(x: mi.Float, width: int, height: int) -> mi.Float:
+    """Mean of ``x`` over each pixel's 3 x 3 window (the pixels of it inside the grid)."""
+    pixel = dr.arange(mi.UInt32, width * height)
+    y = mi.Int32(pixel // width)
+    xx = mi.Int32(pixel) - y * width
+    total, count = dr.zeros(mi.Float, width * height), dr.zeros(mi.Float, width * height)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            nx, ny = xx + dx, y + dy
+            inside = (nx >= 0) & (nx < width) & (ny >= 0) & (ny < height)
+            total += dr.gather(mi.Float, x, mi.UInt32(ny * width + nx), inside)
+            count += dr.select(inside, 1.0, 0.0)
+    return total / count
+
+
+def pooled(v: mi.Float, width: int, height: int, own: float = OWN_WEIGHT) -> mi.Float:
+    """``own`` of each pixel's ``v`` plus ``1 - own`` of its 3 x 3 neighbourhood mean."""
+    return own * v + (1.0 - own) * neighbourhood_mean(v, width, height)
+
+
+@dataclass
+class Estimate:
+    """Per-pixel estimates of one round (flat over the sampled grid, lazy).
+
+    ``error``: the predicted relMSE term at the pixel's spp, before calibration (pooled
+    ``v / n``); ``difference``: the squared relative change of its mean over its last level;
+    ``spp``: its samples; ``key``: the histogram bin of its first item (``-1``: no item, the
+    pixel is at ``max_spp``).
+    """
+
+    error: mi.Float
+    difference: mi.Float
+    spp: mi.Float
+    key: mi.Int32
+
+
+def per_sample_terms(sums: mi.Color3f, squares: mi.Color3f, before: mi.Color3f,
+                     n: mi.Float) -> tuple[mi.Float, mi.Float]:
+    """``(v, d^2)`` of pixels with RGB ``sums``, ``squares`` and sums ``before`` their last
+    level over ``n`` samples: the relMSE term per sample and the squared relative change of
+    the mean over the last level (both averaged over the channels; 0 where ``n < 2``)."""
+    v, d2 = mi.Float(0.0), mi.Float(0.0)
+    two = n >= 2.0
+    for c in range(3):
+        mean = sums[c] / n
+        centred = squares[c] - sums[c] * mean
+        # dr.select, not dr.maximum: LLVM 23 cannot always select a scalarized fmaximum.
+        var = dr.select(two & (centred > 0.0), centred / (n - 1.0), 0.0)
+        denom = mean * mean + EPSILON * EPSILON
+        change = mean - dr.select(two, before[c] / (0.5 * n), mean)
+        v += var / denom
+        d2 += change * change / denom
+    return v / 3.0, d2 / 3.0
+
+
+def estimate(sums: mi.Color3f, squares: mi.Color3f, before: mi.Color3f, spp: mi.UInt32, *,
+             width: int, height: int, max_spp: int) -> Estimate:
+    """The round's :class:`Estimate` of every pixel from its sums (lazy)."""
+    n = mi.Float(spp)
+    v, d2 = per_sample_terms(sums, squares, before, n)
+    error = pooled(v, width, height) / n
+    gain = error / (2.0 * n)  # the first item's gain per sample
+    low, high = KEY_OCTAVES
+    # A pixel without an estimate (one sample) goes first; log2(0) = -inf clamps to the bottom.
+    octave = dr.select(spp < 2, float(high), dr.log2(gain))
+    octave = dr.select(dr.isnan(octave), float(low), octave)
+    key = mi.Int32(dr.clip((octave - low) * BINS_PER_OCTAVE, 0.0, _BINS - 1.0))
+    return Estimate(error, d2, n, dr.select(spp < max_spp, key, -1))
+
+
+@dataclass(frozen=True)
+class Summary:
+    """One round's histogram and sums, read to the host.
+
+    ``count[b, l]`` and ``gain[b, l]``: pixels with first-item bin ``b`` at spp ``2^l``, and
+    the sum of their first items' gains (uncalibrated); ``error``: sum of the uncalibrated
+    errors; ``q``: the calibration; ``weighted``: sum of ``error x spp``, for the predicted
+    gain.
+    """
+
+    count: np.ndarray
+    gain: np.ndarray
+    error: float
+    q: float
+    weighted: float
+
+
+def summarize(est: Estimate) -> Summary:
+    """The :class:`Summary` of ``est`` (one read of the histogram and the sums)."""
+    has_item = est.key >= 0
+    slot = mi.UInt32(dr.maximum(est.key, 0)) * LEVELS + dr.log2i(mi.UInt32(est.spp))
+    half = _BINS * LEVELS
+    hist = dr.zeros(mi.Float, 2 * half)
+    dr.scatter_add(hist, 1.0, slot, has_item)
+    dr.scatter_add(hist, est.error * 0.5, slot + half, has_item)
+    totals = [dr.sum(est.error), dr.sum(est.difference), dr.sum(est.error * est.spp)]
+    dr.eval(hist, totals)
+    host = hist.numpy().astype(np.float64)
+    error, difference, weighted = (float(t[0]) for t in totals)
+    shape = (_BINS, LEVELS)
+    return Summary(count=host[:half].reshape(shape), gain=host[half:].reshape(shape),
+                   error=error, q=difference / error if error > 0 else 1.0, weighted=weighted)
+
+
+def _items(per_bin: np.ndarray, max_level: int, value: callable) -> np.ndarray:
+    """Sum over every pixel's chain of items of ``value(per_bin[:, l], l, j)``, by the bin
+    of item ``j`` (``ITEM_STEP`` bins below the first per step, clamped at bin 0)."""
+    out = np.zeros(_BINS)
+    for level in range(min(max_level, LEVELS)):
+        column = per_bin[:, level]
+        if not column.any():
+            continue
+        for j in range(max_level - level):
+            shift = j * ITEM_STEP
+            part = value(column, level, j)
+            if shift < _BINS:
+                out[:_BINS - shift] += part[shift:]
+                out[0] += part[:shift].sum()
+            else:
+                out[0] += part.sum()
+    return out
+
+
+def budget_cut(summary: Summary, remaining: float, max_spp: int) -> int | None:
+    """Lowest bin ``b`` such that every item in bins ``>= b`` fits ``remaining`` samples:
+    the pixels whose first item lies there double this round (None: no first item fits)."""
+    max_level = max_spp.bit_length() - 1
+    cost = _items(summary.count, max_level, lambda c, level, j: c * float(2 ** (level + j)))
+    above = np.cumsum(cost[::-1])[::-1]  # cost of every item in bins >= b
+    fits = np.flatnonzero(above <= remaining)
+    if not fits.size or not summary.count[fits.min():].any():
+        return None
+    return int(fits.min())
+
+
+def target_cut(summary: Summary, reduction: float, max_spp: int) -> int:
+    """Highest bin ``b`` such that the items in bins ``>= b`` lower the (calibrated) error sum
+    by ``reduction``: the pixels whose first item lies there double (0: every pixel)."""
+    max_level = max_spp.bit_length() - 1
+    gain = _items(summary.gain * summary.q, max_level, lambda g, level, j: g * 0.5 ** j)
+    above = np.cumsum(gain[::-1])[::-1]
+    enough = np.flatnonzero(above >= reduction)
+    return int(enough.max()) if enough.size else 0
+
+
+def chosen(est: Estimate, cut: int) -> mi.Bool:
+    """The pixels whose first item lies at or above bin ``cut`` (lazy)."""
+    return est.key >= cut
+
+
+def fill(est: Estimate, remaining: int) -> mi.UInt32:
+    """Pixels that double with the ``remaining`` samples: single doublings in falling order of
+    first-item gain per sample (ties: pixel order) while their cumulative cost fits."""
+    candidates = dr.compress(est.key >= 0)
+    if dr.width(candidates) == 0:
+        return mi.UInt32()
+    error = dr.gather(mi.Float, est.error, candidates)
+    n = dr.gather(mi.Float, est.spp, candidates)
+    order = dr.argsort(error / (n * n), descending=True)
+    cost = mi.UInt64(dr.gather(mi.Float, n, order))
+    spent = dr.prefix_sum(cost) + cost  # inclusive, exact in 64-bit integers
+    take = dr.compress(spent <= dr.opaque(mi.UInt64, remaining))
+    return dr.gather(mi.UInt32, candidates, dr.gather(mi.UInt32, order, take))
