@@ -99,53 +99,109 @@ def pooled(v: mi.Float, width: int, height: int, own: float = OWN_WEIGHT) -> mi.
 
 
 @dataclass
+class Moments:
+    """A pixel's RGB sums and squared sums over its samples, and the same before its last
+    level (flat arrays over the sampled grid, one ``mi.Color3f`` each)."""
+
+    sums: mi.Color3f
+    squares: mi.Color3f
+    sums_before: mi.Color3f
+    squares_before: mi.Color3f
+    spp: mi.UInt32
+
+
+def relative_variance(sums: mi.Color3f, squares: mi.Color3f, n: mi.Float,
+                      mean: mi.Color3f) -> mi.Float:
+    """The relMSE term per sample of pixels with RGB ``sums`` and ``squares`` over ``n``
+    samples: each channel's sample variance over ``mean^2 + eps^2``, averaged over the
+    channels (0 where ``n < 2``). ``mean`` is the mean the denominator uses."""
+    v = mi.Float(0.0)
+    for c in range(3):
+        centred = squares[c] - sums[c] * sums[c] / n
+        # dr.select, not dr.maximum: LLVM 23 cannot always select a scalarized fmaximum.
+        var = dr.select((n >= 2.0) & (centred > 0.0), centred / (n - 1.0), 0.0)
+        v += var / (mean[c] * mean[c] + EPSILON * EPSILON)
+    return v / 3.0
+
+
+def _pooled_mean(sums: mi.Color3f, n: mi.Float, width: int, height: int) -> mi.Color3f:
+    """Each channel's mean, :func:`pooled`: the denominators of a noisy pixel steadied."""
+    return mi.Color3f([pooled(sums[c] / n, width, height) for c in range(3)])
+
+
+@dataclass
 class Estimate:
     """Per-pixel estimates of one round (flat over the sampled grid, lazy).
 
     ``error``: the predicted relMSE term at the pixel's spp, before calibration (pooled
-    ``v / n``); ``difference``: the squared relative change of its mean over its last level;
-    ``spp``: its samples; ``key``: the histogram bin of its first item (``-1``: no item, the
-    pixel is at ``max_spp``).
+    ``v / n``); ``alloc``: the same after :func:`shrink` (what the decisions use);
+    ``difference``: the squared relative change of its mean over its last level; ``spp``: its
+    samples; ``key``: the histogram bin of its first item (``-1``: at ``max_spp``).
     """
 
     error: mi.Float
+    alloc: mi.Float
     difference: mi.Float
     spp: mi.Float
     key: mi.Int32
 
 
-def per_sample_terms(sums: mi.Color3f, squares: mi.Color3f, before: mi.Color3f,
-                     n: mi.Float) -> tuple[mi.Float, mi.Float]:
-    """``(v, d^2)`` of pixels with RGB ``sums``, ``squares`` and sums ``before`` their last
-    level over ``n`` samples: the relMSE term per sample and the squared relative change of
-    the mean over the last level (both averaged over the channels; 0 where ``n < 2``)."""
-    v, d2 = mi.Float(0.0), mi.Float(0.0)
-    two = n >= 2.0
+def _halves(m: Moments, width: int, height: int) -> tuple[mi.Float, mi.Float]:
+    """Pooled ``v`` of each pixel's samples before its last level and of the level's own
+    samples, each from its own half: two independent estimates of the same ``v``."""
+    half = 0.5 * mi.Float(m.spp)
+    upper = mi.Color3f(m.sums - m.sums_before), mi.Color3f(m.squares - m.squares_before)
+    out = []
+    for sums, squares in ((m.sums_before, m.squares_before), upper):
+        mean = _pooled_mean(sums, half, width, height)
+        out.append(pooled(relative_variance(sums, squares, half, mean), width, height))
+    return out[0], out[1]
+
+
+#: Floor added to ``v`` before the logarithms of :func:`shrink`, relative to its image mean
+#: (a pixel without variance would otherwise be -inf).
+LOG_FLOOR = 1e-3
+
+
+def shrink(u: mi.Float, lower: mi.Float, upper: mi.Float) -> tuple[mi.Float, float]:
+    """``u`` shrunk towards its geometric mean in log space by the part of its spread that
+    the estimates' noise does not explain (one host read), and that part ``kappa``.
+
+    With ``t = log(u + f)``, the noise of ``t`` is measured by two independent half-sample
+    estimates: ``N = mean((t_lower - t_upper)^2) / 4`` (each half has twice the full
+    estimate's noise variance). ``kappa = max(0, 1 - N / var(t))`` (James-Stein): 0 where all
+    pixels are alike but for noise, so equal variance everywhere gives uniform rendering; near
+    1 where real differences dominate.
+    """
+    floor = LOG_FLOOR * dr.mean(u)
+    t = dr.log(u + floor)
+    noise = dr.log(lower + floor) - dr.log(upper + floor)
+    stats = [dr.mean(t), dr.mean(t * t), dr.mean(noise * noise)]
+    dr.eval(stats)
+    mean, square, noise_sq = (float(x[0]) for x in stats)
+    spread = square - mean * mean
+    kappa = max(0.0, 1.0 - 0.25 * noise_sq / spread) if spread > 0 else 0.0
+    return dr.exp(mean + kappa * (t - mean)), kappa
+
+
+def estimate(m: Moments, *, width: int, height: int, max_spp: int) -> Estimate:
+    """The round's :class:`Estimate` of every pixel from its :class:`Moments`."""
+    n = mi.Float(m.spp)
+    mean = _pooled_mean(m.sums, n, width, height)
+    u = pooled(relative_variance(m.sums, m.squares, n, mean), width, height)
+    alloc, _ = shrink(u, *_halves(m, width, height))
+    d2 = mi.Float(0.0)
     for c in range(3):
-        mean = sums[c] / n
-        centred = squares[c] - sums[c] * mean
-        # dr.select, not dr.maximum: LLVM 23 cannot always select a scalarized fmaximum.
-        var = dr.select(two & (centred > 0.0), centred / (n - 1.0), 0.0)
-        denom = mean * mean + EPSILON * EPSILON
-        change = mean - dr.select(two, before[c] / (0.5 * n), mean)
-        v += var / denom
-        d2 += change * change / denom
-    return v / 3.0, d2 / 3.0
-
-
-def estimate(sums: mi.Color3f, squares: mi.Color3f, before: mi.Color3f, spp: mi.UInt32, *,
-             width: int, height: int, max_spp: int) -> Estimate:
-    """The round's :class:`Estimate` of every pixel from its sums (lazy)."""
-    n = mi.Float(spp)
-    v, d2 = per_sample_terms(sums, squares, before, n)
-    error = pooled(v, width, height) / n
-    gain = error / (2.0 * n)  # the first item's gain per sample
+        change = m.sums[c] / n - dr.select(n >= 2.0, m.sums_before[c] / (0.5 * n),
+                                           m.sums[c] / n)
+        d2 += change * change / (mean[c] * mean[c] + EPSILON * EPSILON)
+    gain = alloc / (2.0 * n * n)  # the first item's gain per sample
     low, high = KEY_OCTAVES
     # A pixel without an estimate (one sample) goes first; log2(0) = -inf clamps to the bottom.
-    octave = dr.select(spp < 2, float(high), dr.log2(gain))
+    octave = dr.select(m.spp < 2, float(high), dr.log2(gain))
     octave = dr.select(dr.isnan(octave), float(low), octave)
     key = mi.Int32(dr.clip((octave - low) * BINS_PER_OCTAVE, 0.0, _BINS - 1.0))
-    return Estimate(error, d2, n, dr.select(spp < max_spp, key, -1))
+    return Estimate(u / n, alloc / n, d2 / 3.0, n, dr.select(m.spp < max_spp, key, -1))
 
 
 @dataclass(frozen=True)
@@ -172,13 +228,16 @@ def summarize(est: Estimate) -> Summary:
     half = _BINS * LEVELS
     hist = dr.zeros(mi.Float, 2 * half)
     dr.scatter_add(hist, 1.0, slot, has_item)
-    dr.scatter_add(hist, est.error * 0.5, slot + half, has_item)
-    totals = [dr.sum(est.error), dr.sum(est.difference), dr.sum(est.error * est.spp)]
+    dr.scatter_add(hist, est.alloc * 0.5, slot + half, has_item)
+    totals = [dr.sum(est.error), dr.sum(est.difference), dr.sum(est.error * est.spp),
+              dr.sum(est.alloc)]
     dr.eval(hist, totals)
     host = hist.numpy().astype(np.float64)
-    error, difference, weighted = (float(t[0]) for t in totals)
+    error, difference, weighted, alloc = (float(t[0]) for t in totals)
     shape = (_BINS, LEVELS)
-    return Summary(count=host[:half].reshape(shape), gain=host[half:].reshape(shape),
+    # The shrunk estimates rank the items; their gains count at the unshrunk estimates' sum.
+    scale = error / alloc if alloc > 0 else 0.0
+    return Summary(count=host[:half].reshape(shape), gain=host[half:].reshape(shape) * scale,
                    error=error, q=difference / error if error > 0 else 1.0, weighted=weighted)
 
 
@@ -229,15 +288,32 @@ def chosen(est: Estimate, cut: int) -> mi.Bool:
 
 
 def fill(est: Estimate, remaining: int) -> mi.UInt32:
-    """Pixels that double with the ``remaining`` samples: single doublings in falling order of
-    first-item gain per sample (ties: pixel order) while their cumulative cost fits."""
+    """Pixels that double with the ``remaining`` samples: single doublings in falling order
+    of first-item gain per sample (ties: pixel order), each taken if it still fits, so what
+    is left is less than the cheapest doubling still open. Passes over the candidates that
+    fit take the longest fitting run in that order, until none fits (one read each)."""
     candidates = dr.compress(est.key >= 0)
-    if dr.width(candidates) == 0:
+    taken = []
+    while dr.width(candidates):
+        cost = dr.gather(mi.Float, est.spp, candidates)
+        candidates = dr.gather(mi.UInt32, candidates, dr.compress(cost <= float(remaining)))
+        if dr.width(candidates) == 0:
+            break
+        cost = dr.gather(mi.Float, est.spp, candidates)
+        order = dr.argsort(dr.gather(mi.Float, est.alloc, candidates) / cost, descending=True)
+        ordered = dr.gather(mi.UInt32, candidates, order)
+        cost = mi.UInt64(dr.gather(mi.Float, cost, order))
+        spent = dr.prefix_sum(cost) + cost  # inclusive, exact in 64-bit integers
+        fits = spent <= dr.opaque(mi.UInt64, remaining)
+        run = dr.compress(fits)
+        taken.append(dr.gather(mi.UInt32, ordered, run))
+        remaining -= int(dr.gather(mi.UInt64, spent, mi.UInt32(dr.width(run) - 1))[0])
+        candidates = dr.gather(mi.UInt32, ordered, dr.compress(~fits))
+    if not taken:
         return mi.UInt32()
-    error = dr.gather(mi.Float, est.error, candidates)
-    n = dr.gather(mi.Float, est.spp, candidates)
-    order = dr.argsort(error / (n * n), descending=True)
-    cost = mi.UInt64(dr.gather(mi.Float, n, order))
-    spent = dr.prefix_sum(cost) + cost  # inclusive, exact in 64-bit integers
-    take = dr.compress(spent <= dr.opaque(mi.UInt64, remaining))
-    return dr.gather(mi.UInt32, candidates, dr.gather(mi.UInt32, order, take))
+    out = dr.zeros(mi.UInt32, sum(dr.width(t) for t in taken))
+    offset = 0
+    for t in taken:
+        dr.scatter(out, t, offset + dr.arange(mi.UInt32, dr.width(t)))
+        offset += dr.width(t)
+    return out

@@ -267,10 +267,8 @@ class _Allocation:
         return lanes
 
     def estimate(self) -> allocation.Estimate:
-        frame, sums = self.tracer.frame, self.sums
-        everyone = dr.arange(mi.UInt32, frame.pixels)
-        return allocation.estimate(sums.sums(everyone), sums.squares(everyone),
-                                   sums.before(everyone), self.spp, width=frame.width,
+        frame = self.tracer.frame
+        return allocation.estimate(self.sums.moments(self.spp), width=frame.width,
                                    height=frame.height, max_spp=self.tracer.max_spp)
 
 

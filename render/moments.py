@@ -3,8 +3,8 @@
 - :class:`ThresholdSums`: the luminance sum of a pixel's samples, of the upper half of its
   last level (the ``difference`` estimate) and, for the ``variance`` estimate, of the
   squared luminances (:mod:`render.estimators`);
-- :class:`BudgetSums`: per-channel sums of linear RGB and of its squares, and the RGB sums
-  before the pixel's last level (:mod:`render.allocation`).
+- :class:`BudgetSums`: per-channel sums of linear RGB and of its squares, and both before
+  the pixel's last level (:mod:`render.allocation`).
 
 With a ``box`` filter on an RGB film the splat's channel sums are the RGB sums (R, G, B
 first), so neither keeps its own: a sample then costs no extra atomic add for them.
@@ -16,6 +16,7 @@ from __future__ import annotations
 import drjit as dr
 import mitsuba as mi
 
+from .allocation import Moments
 from .splat import Splat, add_channels
 
 __all__ = ["BudgetSums", "Sums", "ThresholdSums"]
@@ -92,34 +93,43 @@ def _gather_rgb(array: mi.Float, pixels: mi.UInt32, stride: int) -> mi.Color3f:
 
 
 class BudgetSums(Sums):
-    """RGB sums and squared sums for :func:`render.allocation.estimate`, and the RGB sums
-    before each pixel's last level: a snapshot when a level starts, plus, while
-    ``lower_half`` is set (the pilot, a level traced in one pass from sample 0), the
-    samples of its lower half."""
+    """RGB sums and squared sums for :func:`render.allocation.estimate`, and both before each
+    pixel's last level: a snapshot when a level starts, plus, while ``lower_half`` is set
+    (the pilot, a level traced in one pass from sample 0), the samples of its lower half."""
 
     def __init__(self, pixels: int, splat: Splat) -> None:
-        self.splat = splat
+        self.pixels, self.splat = pixels, splat
         self.own = not splat.lum_from_sums
         self.rgb = dr.zeros(mi.Float, pixels * RGB_STRIDE) if self.own else None
         self.sq = dr.zeros(mi.Float, pixels * RGB_STRIDE)
         self.prev = dr.zeros(mi.Float, pixels * RGB_STRIDE)
+        self.prev_sq = dr.zeros(mi.Float, pixels * RGB_STRIDE)
         self.lower_half = False
 
     def start_level(self, active: mi.UInt32) -> None:
-        before = self.sums(active)
-        for c in range(3):
-            dr.scatter(self.prev, before[c], active * RGB_STRIDE + c)
+        for target, now in ((self.prev, self.sums(active)), (self.prev_sq, self.squares(active))):
+            for c in range(3):
+                dr.scatter(target, now[c], active * RGB_STRIDE + c)
 
     def add(self, pixel: mi.UInt32, rgb: mi.Color3f, upper: mi.Bool) -> None:
         channels = [rgb[0], rgb[1], rgb[2]]
+        squares = [c * c for c in channels]
         if self.own:
             add_channels(self.rgb, channels, pixel, mode=LOCAL)
-        add_channels(self.sq, [c * c for c in channels], pixel, mode=LOCAL)
+        add_channels(self.sq, squares, pixel, mode=LOCAL)
         if self.lower_half:
             add_channels(self.prev, channels, pixel, ~upper, mode=LOCAL)
+            add_channels(self.prev_sq, squares, pixel, ~upper, mode=LOCAL)
 
     def arrays(self) -> list:
-        return [a for a in (self.rgb, self.sq, self.prev) if a is not None]
+        return [a for a in (self.rgb, self.sq, self.prev, self.prev_sq) if a is not None]
+
+    def moments(self, spp: mi.UInt32) -> Moments:
+        """Every pixel's :class:`render.allocation.Moments` (``spp``: its samples)."""
+        everyone = dr.arange(mi.UInt32, self.pixels)
+        return Moments(self.sums(everyone), self.squares(everyone),
+                       _gather_rgb(self.prev, everyone, RGB_STRIDE),
+                       _gather_rgb(self.prev_sq, everyone, RGB_STRIDE), spp)
 
     def sums(self, pixels: mi.UInt32) -> mi.Color3f:
         """RGB sums of ``pixels``' samples."""
@@ -131,6 +141,3 @@ class BudgetSums(Sums):
         """Sums of the squared RGB values of ``pixels``' samples."""
         return _gather_rgb(self.sq, pixels, RGB_STRIDE)
 
-    def before(self, pixels: mi.UInt32) -> mi.Color3f:
-        """RGB sums of ``pixels``' samples before their last level."""
-        return _gather_rgb(self.prev, pixels, RGB_STRIDE)
