@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import images
 from ..adaptive import DEFAULT_THRESHOLD
-from . import equal_error, sweep, verdicts
+from . import equal_error, styles, sweep, verdicts
 from .common import markdown_table, save_figure
 
 #: The shipped sweeps of ``python -m render compare`` and of ``--quick``.
@@ -61,21 +61,27 @@ def _plot(path: Path, methods: dict, scene: str, res: int) -> None:
     import matplotlib.pyplot as plt
 
     pixels = res * res
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), layout="constrained")
+    looks = styles.style_map(methods)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.4), layout="constrained")
     for method, p in methods.items():
-        style = "-" if "elimination" in method else "--"
+        look = looks[method]
+        line = {"color": look.colour, "ls": styles.mpl_linestyle(look), "marker": look.marker,
+                "lw": look.width, "ms": 3.5, "label": method}
         spp = np.asarray(p["samples"]) / pixels
         if p["kind"] == "uniform":
-            axes[0].loglog(spp, p["relmse"], "o" + style, label=method, ms=3)
-            axes[1].loglog(spp, p["flip"], "o" + style, label=method, ms=3)
-        axes[2].loglog(p["samples"], p["relmse"], ("o" if p["kind"] == "uniform" else "s")
-                       + style, label=method, ms=3)
+            axes[0].loglog(spp, p["relmse"], **line)
+            axes[1].loglog(spp, p["flip"], **{**line, "label": None})
+        axes[2].loglog(p["samples"], p["relmse"], **{**line, "label": None})
     axes[0].set(xlabel="samples per pixel", ylabel="relMSE", title="mi.render: relMSE")
     axes[1].set(xlabel="samples per pixel", ylabel="mean FLIP", title="mi.render: FLIP")
     axes[2].set(xlabel="camera samples traced", ylabel="relMSE",
-                title="uniform and adaptive: relMSE against samples")
-    axes[0].legend(fontsize=7)
-    axes[2].legend(fontsize=6)
+                title="every method: relMSE against samples")
+    for ax in axes:
+        ax.grid(True, which="major", color="0.9")
+    # Every method once, outside the axes: with 18 methods a legend inside would hide curves.
+    handles = [plt.Line2D([], [], color=looks[m].colour, ls=styles.mpl_linestyle(looks[m]),
+                          marker=looks[m].marker, lw=looks[m].width, ms=3.5) for m in methods]
+    fig.legend(handles, list(methods), loc="outside right upper", fontsize=7)
     fig.suptitle(f"scene {scene}", fontsize=10)
     save_figure(fig, path)
 

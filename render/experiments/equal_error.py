@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import verdicts
+from . import styles, verdicts
 from .common import save_figure
 
 #: Keys every row has (more may be present).
@@ -391,17 +391,17 @@ def _set_log_ticks(axis, lo: float, hi: float) -> None:
 def figure(per_method: dict[str, Curve], path: Path, *, title: str) -> None:
     """Error against samples and against seconds (relMSE top, FLIP bottom), log-log.
 
-    Uniform methods dashed with squares, adaptive solid with circles, one colour per sampler;
-    dotted lines mark the targets; the legend sits outside the axes.
+    Each method has its own colour, line style and marker (:mod:`.styles`: colour by
+    sampler, dashes and marker by kind); dotted lines mark the targets; the legend sits
+    outside the axes.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    samplers = sorted({m.split("-", 1)[1] for m in per_method})
-    colours = {s: plt.get_cmap("tab10")(i % 10) for i, s in enumerate(samplers)}
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), layout="constrained", squeeze=False)
+    looks = styles.style_map(per_method)
+    fig, axes = plt.subplots(2, 2, figsize=(11.5, 7.5), layout="constrained", squeeze=False)
     for row, (metric, name) in enumerate(METRICS.items()):
         for col, axis_name in enumerate(AXES):
             ax = axes[row, col]
@@ -409,11 +409,10 @@ def figure(per_method: dict[str, Curve], path: Path, *, title: str) -> None:
                 xs = [getattr(p, axis_name) for p in c.points]
                 ys = [getattr(p, metric) for p in c.points]
                 order = np.argsort(xs)
-                sampler = method.split("-", 1)[1]
-                ax.loglog(np.array(xs)[order], np.array(ys)[order],
-                          "s--" if c.kind == "uniform" else "o-", color=colours[sampler],
-                          lw=2.2 if sampler == "elimination" else 1.2, ms=3.5,
-                          label=method if row == col == 0 else None)
+                look = looks[method]
+                ax.loglog(np.array(xs)[order], np.array(ys)[order], color=look.colour,
+                          ls=styles.mpl_linestyle(look), marker=look.marker, lw=look.width,
+                          ms=3.5, label=method if row == col == 0 else None)
             for e in speedups(per_method, metric):
                 ax.axhline(e["target"], color="0.5", ls=":", lw=1)
                 ax.annotate(f"{e['spp']} spp target", (0.01, e["target"]), fontsize=7,
