@@ -8,6 +8,7 @@ half-written file behind.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 
 import matplotlib
 import numpy as np
@@ -44,12 +45,21 @@ def write_text(path: str | os.PathLike, text: str) -> None:
         tmp.write_text(text, encoding="utf-8")
 
 
-def write_exr(path: str | os.PathLike, image: np.ndarray) -> None:
-    """Write an (H, W, 3) linear image as a ZIP-compressed float32 RGB EXR."""
+def write_exr(path: str | os.PathLike, image: np.ndarray, *,
+              channels: Mapping[str, np.ndarray] | None = None) -> None:
+    """Write an (H, W, 3) linear image as a ZIP-compressed float32 RGB EXR.
+
+    ``channels``: further (H, W) channels by name, float32 or uint32 (such as an adaptive
+    render's samples per pixel), in the same file.
+    """
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    channels = {"RGB": np.ascontiguousarray(image, dtype=np.float32)}
+    data = {"RGB": np.ascontiguousarray(image, dtype=np.float32)}
+    for name, values in (channels or {}).items():
+        if name in ("R", "G", "B", "RGB") or values.shape != image.shape[:2]:
+            raise ValueError(f"channel {name!r}: an (H, W) array beside R, G, B is needed")
+        data[name] = np.ascontiguousarray(values)
     with atomic_path(path) as tmp:
-        with OpenEXR.File(header, channels) as f:
+        with OpenEXR.File(header, data) as f:
             f.write(str(tmp))
 
 
@@ -57,6 +67,13 @@ def read_exr(path: str | os.PathLike) -> np.ndarray:
     """Read the RGB channels of an EXR file as an (H, W, 3) float32 array."""
     with OpenEXR.File(str(path)) as f:
         return np.array(f.channels()["RGB"].pixels, dtype=np.float32)
+
+
+def read_exr_channel(path: str | os.PathLike, name: str) -> np.ndarray | None:
+    """The (H, W) channel ``name`` of an EXR file, None where the file has no such channel."""
+    with OpenEXR.File(str(path)) as f:
+        channel = f.channels().get(name)
+        return None if channel is None else np.array(channel.pixels)
 
 
 def write_png(path: str | os.PathLike, rgb8: np.ndarray) -> None:

@@ -51,6 +51,11 @@ SAMPLERS: dict[str, dict] = {
 }
 
 
+#: The channel of an EXR of a non-uniform render (adaptive and the like) that holds each
+#: pixel's samples.
+SPP_CHANNEL = "spp"
+
+
 @dataclass(frozen=True)
 class Run:
     """One rendered configuration: its image, samples per pixel and timings."""

@@ -28,15 +28,23 @@ def relmse(image: np.ndarray, reference: np.ndarray) -> float:
     return float(np.mean(diff * diff / (reference.astype(np.float64) ** 2 + RELMSE_EPSILON)))
 
 
+def _flip(image: np.ndarray, reference: np.ndarray, rounded: bool) -> tuple:
+    """flip-evaluator's ``(error map, mean, parameters)`` of the two sRGB previews."""
+    preview = (lambda x: to_srgb8(x).astype(np.float32) / 255.0) if rounded else to_srgb
+    return flip_evaluator.evaluate(preview(reference), preview(image), "LDR", applyMagma=False)
+
+
 def flip(image: np.ndarray, reference: np.ndarray, *, rounded: bool = False) -> float:
     """Mean LDR-FLIP between the sRGB previews of two linear images.
 
     ``rounded=True`` compares the 8-bit previews (the PNG files) instead.
     """
-    preview = (lambda x: to_srgb8(x).astype(np.float32) / 255.0) if rounded else to_srgb
-    _, mean, _ = flip_evaluator.evaluate(preview(reference), preview(image), "LDR",
-                                         applyMagma=False)
-    return float(mean)
+    return float(_flip(image, reference, rounded)[1])
+
+
+def flip_map(image: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(H, W) per-pixel LDR-FLIP error in [0, 1], of which :func:`flip` is the mean."""
+    return np.asarray(_flip(image, reference, False)[0], dtype=np.float32)[..., 0]
 
 
 def relative_error(image: np.ndarray, reference: np.ndarray) -> np.ndarray:

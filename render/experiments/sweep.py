@@ -20,7 +20,10 @@ reference's spp and two kinds of runs::
 The jobs are the grid (:func:`jobs`): scene x seed x (uniform sampler x spp | adaptive sampler
 x threshold). Each job's result is one row of the row contract (``scene``, ``res``, ``kind``,
 ``sampler``, ``method``, ``spp``, ``threshold``, ``seed``, ``samples``, ``seconds``, ``relmse``,
-``flip``, ``missed``, ``reference_spp``; plus ``min_spp``, ``variant``, ``image``, ``key``).
+``flip``, ``missed``, ``reference_spp``; plus ``min_spp``, ``variant``, ``image`` (the EXR under
+the output folder), ``spp_channel`` (its channel of samples per pixel; None for uniform jobs,
+whose pixels all took ``samples / pixels``), ``code`` and ``machine``
+(:mod:`.provenance`), ``key``).
 
 A job's key (:func:`job_key`) is the SHA-256 of its full configuration (the scene's content
 included) and of :func:`code_fingerprint`, the sources that determine its numbers. The store
@@ -62,9 +65,9 @@ from tqdm import tqdm
 from .. import images
 from ..adaptive import check_levels
 from ..interrupt import interrupted
-from . import scenes
-from .common import (SAMPLERS, markdown_table, prepare_output, reference, reference_path,
-                     sampler_plugin, score, unavailable_samplers)
+from . import provenance, scenes
+from .common import (SAMPLERS, SPP_CHANNEL, markdown_table, prepare_output, reference,
+                     reference_path, sampler_plugin, score, unavailable_samplers)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -443,13 +446,18 @@ def run_job(job: Job, key: str, reference_exr: str, out: str, code: str) -> dict
             render()
             seconds = min(seconds, time.perf_counter() - t0)
     image_path = Path("images") / job.scene / f"{job.method}-{key}.exr"
-    images.write_exr(Path(out) / image_path, image)
+    # A non-uniform render's samples per pixel go into the same file as a channel: written
+    # in one atomic step with the image, they cannot be lost or mismatched apart from it.
+    spp_channel = None if job.kind == "uniform" else SPP_CHANNEL
+    images.write_exr(Path(out) / image_path, image, channels={} if spp_channel is None else
+                     {spp_channel: spp.astype(np.uint32)})
     return {"scene": job.scene, "res": job.res, "kind": job.kind, "sampler": job.sampler,
             "method": job.method, "spp": job.spp, "threshold": job.threshold, "seed": job.seed,
             "samples": int(spp.sum()), "seconds": seconds,
             **score(image, ref, spp, max_spp=job.spp, threshold=job.threshold),
             "reference_spp": job.reference_spp, "min_spp": job.min_spp,
-            "variant": job.variant, "image": image_path.as_posix(), "key": key}
+            "variant": job.variant, "image": image_path.as_posix(), "spp_channel": spp_channel,
+            "code": provenance.code_version(), "machine": provenance.machine(), "key": key}
 
 
 class _Deferred:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from render import cli
+from render import cli, images
 from render.experiments import sweep
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -287,6 +287,14 @@ def test_embedded_rows_follow_the_contract(embedded):
         assert (r["missed"] is None) == (r["kind"] == "uniform") == (r["threshold"] is None)
         assert r["relmse"] > 0 and 0 < r["flip"] < 1 and r["seconds"] > 0
         assert (out / r["image"]).is_file()
+        # A non-uniform job's spp map is a channel of its EXR; its sum is the samples traced.
+        spp = images.read_exr_channel(out / r["image"], "spp")
+        assert r["spp_channel"] == (None if r["kind"] == "uniform" else "spp")
+        assert (spp is None) == (r["kind"] == "uniform")
+        if spp is not None:
+            assert spp.shape == (16, 16) and int(spp.sum()) == r["samples"]
+            assert set(spp.ravel()) <= {4, 8, 16}
+        assert r["code"].startswith(("git ", "sample-elimination ")) and r["machine"]
     adaptive = [r for r in rows if r["kind"] == "adaptive"]
     assert all(4 * 256 <= r["samples"] < 16 * 256 for r in adaptive)
     assert len(list((out / "cache").glob("reference-*.exr"))) == 1  # one per scene and res
