@@ -1,11 +1,14 @@
-"""Command line: ``python -m render [experiment | compare | sweep | figures | bench | image] ...``.
+"""Command line: ``python -m render [experiment | compare | sweep | view | figures | bench |
+image] ...``.
 
 ``python -m render`` with no arguments runs the experiment on the default scene into
 ``results/<scene>/``; ``python -m render image SCENE.xml`` renders a scene file with the
-project's plugins (:mod:`render.render_image`). Bad input (unknown scene or sampler, invalid
-scene file or sweep config, res <= 0, threshold < 0, max_spp not a power of two, unwritable
-output folder) prints one clear message and exits with status 2; Ctrl-C exits with 130 and
-leaves no half-written file (a sweep keeps every finished job: rerun it to continue).
+project's plugins (:mod:`render.render_image`); ``python -m render view DIR`` writes and opens
+a result folder's viewer page (:mod:`render.experiments.viewer`). Bad input (unknown scene or
+sampler, invalid scene file or sweep config, res <= 0, threshold < 0, max_spp not a power of
+two, unwritable output folder, a folder without results) prints one clear message and exits
+with status 2; Ctrl-C exits with 130 and leaves no half-written file (a sweep keeps every
+finished job: rerun it to continue).
 """
 
 from __future__ import annotations
@@ -68,6 +71,10 @@ def _parser() -> argparse.ArgumentParser:
                           "come from OUT/figures.json")
     fig.add_argument("--budget", type=float, default=None, metavar="SECONDS",
                      help="Table 1: skip a cell predicted to take longer (default 60)")
+    view = sub.add_parser("view", help="write a result folder's viewer page (DIR/report.html: "
+                                       "images, error and spp maps, curves, tables), open it")
+    view.add_argument("folder", help="output folder of experiment, compare or sweep")
+    view.add_argument("--no-open", action="store_true", help="write the page, open nothing")
     bench = sub.add_parser("bench", help="the speed benchmark of the elimination")
     bench.add_argument("--quick", action="store_true", help="small cases only (seconds)")
     bench.add_argument("--out", help="also write the Markdown table here")
@@ -108,14 +115,33 @@ def _sweep_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> None:
-    """``python -m render sweep``: run the config's jobs (or read them), write its report."""
+    """``python -m render sweep``: run the config's jobs (or read them), write its report and
+    its viewer page."""
     from .experiments import compare, sweep
+    from .experiments.viewer import write_page
 
     config = sweep.load_config(args.config)
     rows = (sweep.stored_rows(config, args.out) if args.report_only else
             sweep.run(config, args.out, cluster=args.cluster, retries=args.retries,
                       workers=args.workers))
     (compare.report if config.report == "compare" else sweep.report_table)(rows, args.out)
+    write_page(args.out)
+
+
+def view_command(args: argparse.Namespace) -> int:
+    """``python -m render view``: write DIR/report.html, print its size, open it.
+
+    The page holds everything it shows, so the browser opens the file itself: no server.
+    """
+    import webbrowser
+
+    from .experiments.viewer import write_page
+
+    path = write_page(args.folder)
+    print(f"wrote {path} ({path.stat().st_size / 2**20:.1f} MiB)")
+    if not args.no_open and not webbrowser.open(path.resolve().as_uri()):
+        print("no browser found here: open that file in one")
+    return 0
 
 
 def image_command(args: argparse.Namespace) -> int:
@@ -148,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "image":
             return image_command(args)
+        if args.command == "view":
+            return view_command(args)
         import mitsuba as mi
 
         mi.set_variant("llvm_ad_rgb")

@@ -13,7 +13,8 @@ from the store without rendering):
    (stopped early although their true error is above the threshold).
 
 Writes ``rows.json`` (one row per job), ``compare.json`` (the seed means), one PNG plot per
-scene and ``README.md`` into the output folder; the reference is cached under ``<out>/cache``.
+scene and ``README.md`` into the output folder, and :func:`compare` also the viewer page
+``report.html`` (:mod:`.viewer`); the reference is cached under ``<out>/cache``.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from .. import images
 from ..adaptive import DEFAULT_THRESHOLD
 from . import equal_error, styles, sweep, verdicts
 from .common import markdown_table, save_figure
+from .viewer import write_page
 
 #: The shipped sweeps of ``python -m render compare`` and of ``--quick``.
 CONFIG = Path(__file__).with_name("compare.toml")
@@ -199,4 +201,5 @@ def compare(scene: str | None = None, *, out: str | Path = "results/compare",
     rows = (sweep.stored_rows(config, out) if report_only else
             sweep.run(config, out, cluster=cluster, retries=retries, workers=workers))
     report(rows, Path(out))
+    write_page(out)
     return rows

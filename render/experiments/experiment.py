@@ -29,23 +29,18 @@ import numpy as np
 from tqdm import tqdm
 
 from .. import images
-from . import metrics, scenes, verdicts
+from . import metrics, provenance, scenes, verdicts
 from ..adaptive import DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, adaptive, check_levels
-from .common import (REFERENCE_CHUNK, Run, markdown_table, prepare_output, reference,
-                     sampler_plugin, save_figure, score)
+from .common import (REFERENCE_CHUNK, SPP_CHANNEL, Run, markdown_table, prepare_output,
+                     reference, sampler_plugin, save_figure, score)
+from .experiment_runs import ADAPTIVE_RUNS, UNIFORM_SAMPLER
+from .viewer import write_page
 
 #: Samples per pixel of the reference (at least 4096).
 REFERENCE_SPP = 4096
 #: Warm rounds (over all timed renders) after their cold runs.
 WARM_REPEATS = 7
 
-#: Sampler (registry name of :data:`.common.SAMPLERS`) of every adaptive run.
-ADAPTIVE_RUNS = {
-    "adaptive_ordered": "elimination",
-    "adaptive_unordered": "elimination-unordered",
-    "adaptive_independent": "independent",
-    "adaptive_ldsampler": "ldsampler",
-}
 RUN_NAMES = ("reference", "uniform", *ADAPTIVE_RUNS)
 #: Fields of every run in ``summary.json``: the issue's, plus ``flip_8bit`` (FLIP on the
 #: 8-bit PNG previews, for comparison with ``flip``, taken before rounding).
@@ -91,8 +86,10 @@ def scores(run: Run, ref: np.ndarray, *, max_spp: int, threshold: float) -> dict
 
 def write_run_images(out: Path, name: str, run: Run, ref: np.ndarray, *, max_spp: int,
                      threshold: float) -> None:
-    """EXR, sRGB preview, spp heat map (log2, 1 to max_spp) and relative-error heat map."""
-    images.write_exr(out / f"{name}.exr", run.image)
+    """EXR (an adaptive run's with its samples per pixel as channel ``spp``), sRGB preview,
+    spp heat map (log2, 1 to max_spp) and relative-error heat map."""
+    images.write_exr(out / f"{name}.exr", run.image, channels={
+        SPP_CHANNEL: run.spp.astype(np.uint32)} if name in ADAPTIVE_RUNS else {})
     images.write_png(out / f"{name}.png", images.to_srgb8(run.image))
     if name == "reference":
         return
@@ -209,7 +206,7 @@ def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: in
     register_elimination()
 
     runs = {"reference": reference(xml, name, res=res, spp=reference_spp, cache=out / "cache")}
-    scene_obj = scenes.load(scenes.with_sampler(xml, sampler_plugin("elimination")),
+    scene_obj = scenes.load(scenes.with_sampler(xml, sampler_plugin(UNIFORM_SAMPLER)),
                             res=res, spp=max_spp)
 
     def uniform(progress: Callable | None) -> tuple:
@@ -235,6 +232,9 @@ def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: in
 
     ref = runs["reference"].image
     summary = {"scene": name, "resolution": res, "max_spp": max_spp, "threshold": threshold,
+               "min_spp": min_spp, "estimator": estimator, "seed": seed,
+               "reference_spp": reference_spp, "code": provenance.code_version(),
+               "machine": provenance.machine(),
                "runs": {n: scores(r, ref, max_spp=max_spp, threshold=threshold)
                         for n, r in tqdm(runs.items(), desc="scoring", unit="run")}}
     for run_name, run in tqdm(runs.items(), desc="writing", unit="run"):
@@ -246,4 +246,5 @@ def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: in
                f"--seed {seed} --out {out}")
     images.write_text(out / "README.md", readme(summary, estimator=estimator, min_spp=min_spp,
                                                 reference_spp=reference_spp, command=command))
+    write_page(out)
     return summary

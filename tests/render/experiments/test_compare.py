@@ -63,8 +63,8 @@ def test_means_average_seeds_per_point():
     assert m["adaptive-elimination"]["seeds"] == 2
 
 
-def test_quick_comparison_outputs(tmp_path):
-    rows = compare.compare("dof", out=tmp_path, quick=True)
+def test_quick_comparison_outputs(quick_compare):
+    tmp_path, rows = quick_compare
     grid = sweep.jobs(sweep.load_config(compare.QUICK_CONFIG))
     assert len(rows) == len(grid) and {r["method"] for r in rows} == {j.method for j in grid}
     assert json.loads((tmp_path / "rows.json").read_text()) == rows
@@ -82,6 +82,7 @@ def test_quick_comparison_outputs(tmp_path):
     assert "## Verdict" in readme and "![dof](dof.png)" in readme
     assert "## Equal-error comparison" in readme and (tmp_path / "equal_error_dof.png").is_file()
     assert (tmp_path / "dof.png").stat().st_size > 10000
+    assert (tmp_path / "report.html").stat().st_size > 10000  # the viewer page
     (tmp_path / "README.md").unlink()
     again = compare.compare("dof", out=tmp_path, quick=True, report_only=True)
     assert again == rows and (tmp_path / "README.md").read_text() == readme

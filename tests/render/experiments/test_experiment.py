@@ -9,6 +9,7 @@ import mitsuba as mi
 import pytest
 
 from render import cli, images
+from render.experiments import equal_error, experiment_runs, provenance
 from render.experiments import experiment as exp
 
 RES = 32
@@ -62,6 +63,28 @@ def test_outputs_are_written(run):
     readme = (out / "README.md").read_text()
     assert exp.table(summary) in readme
     assert not list(out.glob(".*.tmp"))  # no temporary file left behind
+
+
+def test_spp_maps_rows_and_viewer_page(run):
+    """Adaptive runs keep their spp map as an EXR channel; the summary reads as rows of the
+    sweeps' contract, which the equal-error analysis and the viewer page take."""
+    summary, out = run
+    for name in exp.RUN_NAMES:
+        spp = images.read_exr_channel(out / f"{name}.exr", "spp")
+        assert (spp is None) == (name not in exp.ADAPTIVE_RUNS), name
+        if spp is not None:
+            assert int(spp.sum()) == summary["runs"][name]["samples"]
+    rows = experiment_runs.summary_rows(summary)
+    assert [r["method"] for r in rows] == [
+        "uniform-elimination", "adaptive-elimination", "adaptive-elimination-unordered",
+        "adaptive-independent", "adaptive-ldsampler"]
+    assert all(r["reference_spp"] == 256 and r["seed"] == 0 for r in rows)
+    curves = equal_error.curves(rows)["dof"]
+    assert {m: len(c.points) for m, c in curves.items()} == {r["method"]: 1 for r in rows}
+    assert summary["code"] == provenance.code_version() and summary["machine"]
+    page = (out / "report.html").read_text()
+    for row in rows:
+        assert row["method"] in page
 
 
 def test_reference_is_cached(run, capsys):
