@@ -143,7 +143,7 @@ def _views(rows: list[dict], per_method: dict) -> list[dict]:
             picks = {m: _nearest(rs, lambda r: r[metric], entry["target"])
                      for m, rs in by_method.items()}
             views.append({"group": "equal error", "metric": metric, "target": entry["target"],
-                          "label": f"{name} {entry['target']:.4g} (`{entry['best_uniform']}` "
+                          "label": f"{name} {entry['target']:.4g} ({entry['best_uniform']} "
                                    f"at {entry['spp']} spp)", "picks": picks})
     return views
 

@@ -208,13 +208,13 @@ def test_shift_drag_crops_the_region_in_every_panel(viewer):
     box = page.locator('#grid .panel[data-index="2"] .viewport').bounding_box()
     at = lambda fx, fy: (box["x"] + fx * box["width"], box["y"] + fy * box["height"])  # noqa: E731
     page.keyboard.down("Shift")
-    page.mouse.move(*at(0.26, 0.26))
+    page.mouse.move(*at(0.2, 0.45))  # not on the diagonal: x and y must not be swapped
     page.mouse.down()
-    page.mouse.move(*at(0.6, 0.5), steps=4)
+    page.mouse.move(*at(0.6, 0.7), steps=4)
     page.mouse.up()
     page.keyboard.up("Shift")
-    x0, y0 = math.floor(0.26 * res), math.floor(0.26 * res)
-    x1, y1 = math.ceil(0.6 * res), math.ceil(0.5 * res)
+    x0, y0 = math.floor(0.2 * res), math.floor(0.45 * res)
+    x1, y1 = math.ceil(0.6 * res), math.ceil(0.7 * res)
     crops = page.eval_on_selector_all("#crops figure", "els => els.map(e => e.dataset.method)")
     assert crops == panels(page, "method")
     for i in range(len(crops)):

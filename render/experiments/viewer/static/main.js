@@ -28,7 +28,7 @@ const app = {
       groups[view.group].label = view.group;
       const option = element("option", null, groups[view.group]);
       option.value = String(i);
-      option.textContent = view.label.replaceAll("`", "");
+      option.textContent = view.label;
     });
     this.state.view = scene.default_view;
     select.value = String(scene.default_view);
