@@ -42,6 +42,8 @@ ORACLE = "tests/sampler/test_oracle.py"
 PROPERTY = f"{ORACLE}::test_same_selection_and_order_as_the_paper"
 WEIGHTS = "tests/render/experiments/test_figure_weights.py"
 THRESHOLD = "tests/render/test_threshold.py"
+VIEWER = "render/experiments/viewer/static"
+BROWSER = "tests/render/experiments/test_viewer_browser.py"
 
 MUTANTS = [
     Mutant("M1", "no reversal of a progressive stage's eliminations", "sampler/rounds_numba.py",
@@ -138,6 +140,39 @@ MUTANTS = [
     Mutant("M24", "sequential path (negative weights) adds a removed sample's contributions",
            "sampler/reference.py", "total[r] -= v", "total[r] += v",
            (f"{ORACLE}::test_custom_weights_as_the_paper",)),
+    Mutant("M25", "viewer: key n shows panel n + 1", f"{VIEWER}/main.js",
+           "app.select(Number(e.key) - 1)", "app.select(Number(e.key) % n)",
+           (f"{BROWSER}::test_keys_flip_the_large_panel_to_each_methods_pixels",)),
+    Mutant("M26", "viewer: zoom and pan move the large panel only", f"{VIEWER}/main.js",
+           "for (const v of [...this.views, this.flipView]) {",
+           "for (const v of [this.flipView]) {",
+           (f"{BROWSER}::test_zoom_and_pan_keep_every_panel_aligned_and_pixels_sharp",)),
+    Mutant("M27", "viewer: zoomed pixels smoothed", f"{VIEWER}/viewer.css",
+           ".stage canvas { display: block; image-rendering: pixelated; }",
+           ".stage canvas { display: block; }",
+           (f"{BROWSER}::test_zoom_and_pan_keep_every_panel_aligned_and_pixels_sharp",)),
+    Mutant("M28", "viewer: the chart's tooltip gives relMSE for every metric",
+           f"{VIEWER}/chart.js",
+           "lines.push(`${name} ${formatNumber(point[key])}`);",
+           "lines.push(`${name} ${formatNumber(point.relmse)}`);",
+           (f"{BROWSER}::test_chart_shows_every_methods_curve_and_hover_values_equal_the_json",)),
+    Mutant("M29", "viewer: the relative-error scale ignores its control", f"{VIEWER}/panels.js",
+           'hi: mode === "flip" ? 1 : settings.errMax', "hi: 1",
+           (f"{BROWSER}::test_error_views_colours_follow_the_values",)),
+    Mutant("M30", "viewer: a method whose pick is the first run is left out", f"{VIEWER}/main.js",
+           "if (!(method.name in view.picks)) continue;", "if (!view.picks[method.name]) continue;",
+           (f"{BROWSER}::test_page_loads_without_console_errors_and_shows_every_method",)),
+    Mutant("M31", "viewer: crops with x and y swapped", f"{VIEWER}/panels.js",
+           "ctx.drawImage(views[i].canvas, crop.x, crop.y,",
+           "ctx.drawImage(views[i].canvas, crop.y, crop.x,",
+           (f"{BROWSER}::test_shift_drag_crops_the_region_in_every_panel",)),
+    Mutant("M32", "viewer: a script error in the colour modes", f"{VIEWER}/panels.js",
+           'textContent = MODES[mode][1];', 'textContent = MODE[mode][1];',
+           (f"{BROWSER}::test_page_loads_without_console_errors_and_shows_every_method",)),
+    Mutant("M33", "plot styles: kinds beyond the second look alike",
+           "render/experiments/styles.py", "KIND_LOOKS[kinds[kind] % len(KIND_LOOKS)]",
+           "KIND_LOOKS[kinds[kind] % 2]",
+           ("tests/render/experiments/test_styles.py",)),
 ]
 
 
