@@ -134,7 +134,8 @@ def _views(rows: list[dict], per_method: dict) -> list[dict]:
     for row in rows:
         by_method.setdefault(row["method"], []).append(row)
     views = []
-    for spp in sorted({r["spp"] for r in rows}):
+    uniform_spp = {r["spp"] for r in rows if r["kind"] == "uniform"}
+    for spp in sorted(uniform_spp or {r["spp"] for r in rows}):
         picks = {m: _nearest(rs, lambda r: r["samples"] / r["res"] ** 2, spp)
                  for m, rs in by_method.items()}
         views.append({"group": "equal samples", "label": f"{spp} spp", "picks": picks})

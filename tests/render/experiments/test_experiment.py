@@ -79,13 +79,13 @@ def test_spp_maps_rows_and_viewer_page(run):
     summary, out = run
     for name in exp.RUN_NAMES:
         spp = images.read_exr_channel(out / f"{name}.exr", "spp")
-        assert (spp is None) == (name not in exp.ADAPTIVE_RUNS), name
+        assert (spp is None) == (name not in (*exp.ADAPTIVE_RUNS, *exp.ALLOCATED_RUNS)), name
         if spp is not None:
             assert int(spp.sum()) == summary["runs"][name]["samples"]
     rows = experiment_runs.summary_rows(summary)
     assert [r["method"] for r in rows] == [
         "uniform-elimination", "adaptive-elimination", "adaptive-elimination-unordered",
-        "adaptive-independent", "adaptive-ldsampler"]
+        "adaptive-independent", "adaptive-ldsampler", "budget-elimination", "target-elimination"]
     assert all(r["reference_spp"] == 256 and r["seed"] == 0 for r in rows)
     curves = equal_error.curves(rows)["dof"]
     assert {m: len(c.points) for m, c in curves.items()} == {r["method"]: 1 for r in rows}

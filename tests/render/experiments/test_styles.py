@@ -20,8 +20,8 @@ def test_no_two_methods_of_a_shipped_config_look_alike(config):
 
 
 def test_every_kind_with_every_sampler_looks_different():
-    """A third kind beside the shipped ones (such as budget-limited runs) included."""
-    kinds = [*sweep.KINDS, "budget", "zeta"]
+    """Kinds beside the sweeps' (the 2x experiment's target run, any later one) included."""
+    kinds = [*sweep.KINDS, "target", "zeta"]
     methods = [f"{kind}-{s}" for kind in kinds for s in common.SAMPLERS]
     looks = _looks(methods)
     assert len(set(looks)) == len(looks) == len(kinds) * len(common.SAMPLERS)

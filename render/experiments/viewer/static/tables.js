@@ -49,13 +49,18 @@ function speedupTables(root, scene, constants) {
     const methods = scene.methods.map((m) => m.name).filter((m) => m in entries[0].costs);
     table(root, ["method", ...heads], methods.map((m) => [m, ...entries.flatMap(
       (e) => axes.map((a) => formatCost(e.costs[m][a], a)))]), "costs");
-    const against = [...new Set(entries.flatMap((e) => Object.keys(e.ratios)))];
-    if (!against.length) continue;
-    element("p", null, root).textContent = `Cost ratio ${constants.ours} / method (below 1: `
-      + `${constants.ours} needs less; - where not compared at that target):`;
-    table(root, ["against", ...heads], against.map((m) => [m, ...entries.flatMap(
-      (e) => axes.map((a) => (e.ratios[m] ? formatRatio(e.ratios[m][a]) : "-")))]),
-    "ratios");
+    // ratios[subject][against][axis]: one table per subject compared.
+    const subjects = [...new Set(entries.flatMap((e) => Object.keys(e.ratios)))];
+    for (const subject of subjects) {
+      const against = [...new Set(entries.flatMap((e) => Object.keys(e.ratios[subject] || {})))];
+      element("p", null, root).textContent = `Cost ratio ${subject} / method (below 1: `
+        + `${subject} needs less; - where not compared at that target):`;
+      table(root, ["against", ...heads], against.map((m) => [m, ...entries.flatMap(
+        (e) => axes.map((a) => {
+          const row = (e.ratios[subject] || {})[m];
+          return row ? formatRatio(row[a]) : "-";
+        }))]), "ratios");
+    }
   }
 }
 
