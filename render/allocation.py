@@ -52,7 +52,7 @@ import numpy as np
 from .estimators import EPSILON
 
 __all__ = ["BINS_PER_OCTAVE", "DEFAULT_SHARE", "OWN_WEIGHT", "Estimate", "budget_cut",
-           "estimate", "fill", "pilot_level", "pooled", "target_cut"]
+           "estimate", "fill", "FILL_SHARE", "pilot_level", "pooled", "target_cut"]
 
 #: Default defensive share: the part of the budget the pilot spreads uniformly.
 DEFAULT_SHARE = 1 / 8
@@ -64,6 +64,8 @@ BINS_PER_OCTAVE = 16
 KEY_OCTAVES = (-64, 16)
 #: Bins between consecutive items of one pixel (gain per sample falls 4x a doubling).
 ITEM_STEP = 2 * BINS_PER_OCTAVE
+#: Share of the budget below which what is left goes to :func:`fill` at once.
+FILL_SHARE = 0.02
 #: Levels 2^0 ... 2^16 a histogram keeps apart.
 LEVELS = 17
 _BINS = (KEY_OCTAVES[1] - KEY_OCTAVES[0]) * BINS_PER_OCTAVE

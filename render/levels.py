@@ -306,7 +306,8 @@ def _allocated_levels(tracer: Tracer, plan: Plan, progress: _Progress) -> Levels
             final = False
         else:
             cut = allocation.budget_cut(summary, total - spent, plan.max_spp)
-            final = cut is None
+            # The last few samples go by the fill: a round costs as much at any size.
+            final = cut is None or total - spent < allocation.FILL_SHARE * total
             chosen = (allocation.fill(est, total - spent) if final
                       else dr.compress(allocation.chosen(est, cut)))
         if dr.width(chosen) == 0:
