@@ -51,8 +51,9 @@ import numpy as np
 
 from .estimators import EPSILON
 
-__all__ = ["BINS_PER_OCTAVE", "DEFAULT_SHARE", "OWN_WEIGHT", "Estimate", "budget_cut",
-           "estimate", "fill", "FILL_SHARE", "pilot_level", "pooled", "target_cut"]
+__all__ = ["BINS_PER_OCTAVE", "DEFAULT_SHARE", "FILL_SHARE", "OWN_WEIGHT", "Estimate",
+           "Moments", "Summary", "budget_cut", "chosen", "estimate", "fill", "pilot_level",
+           "pooled", "pooled_all", "relative_variance", "shrink", "summarize", "target_cut"]
 
 #: Default defensive share: the part of the budget the pilot spreads uniformly.
 DEFAULT_SHARE = 1 / 8
@@ -126,9 +127,11 @@ def relative_variance(sums: mi.Color3f, squares: mi.Color3f, n: mi.Float,
     return v / 3.0
 
 
-def _pooled_mean(sums: mi.Color3f, n: mi.Float, width: int, height: int) -> mi.Color3f:
-    """Each channel's mean, :func:`pooled`: the denominators of a noisy pixel steadied."""
-    return mi.Color3f([pooled(sums[c] / n, width, height) for c in range(3)])
+def pooled_all(values: list[mi.Float], width: int, height: int) -> list[mi.Float]:
+    """:func:`pooled` of each of ``values``, evaluated together first (one kernel for all of
+    them, one for what reads the pooled values)."""
+    dr.eval(values)
+    return [pooled(v, width, height) for v in values]
 
 
 @dataclass
@@ -146,18 +149,6 @@ class Estimate:
     difference: mi.Float
     spp: mi.Float
     key: mi.Int32
-
-
-def _halves(m: Moments, width: int, height: int) -> tuple[mi.Float, mi.Float]:
-    """Pooled ``v`` of each pixel's samples before its last level and of the level's own
-    samples, each from its own half: two independent estimates of the same ``v``."""
-    half = 0.5 * mi.Float(m.spp)
-    upper = mi.Color3f(m.sums - m.sums_before), mi.Color3f(m.squares - m.squares_before)
-    out = []
-    for sums, squares in ((m.sums_before, m.squares_before), upper):
-        mean = _pooled_mean(sums, half, width, height)
-        out.append(pooled(relative_variance(sums, squares, half, mean), width, height))
-    return out[0], out[1]
 
 
 #: Floor added to ``v`` before the logarithms of :func:`shrink`, relative to its image mean
@@ -187,16 +178,26 @@ def shrink(u: mi.Float, lower: mi.Float, upper: mi.Float) -> tuple[mi.Float, flo
 
 
 def estimate(m: Moments, *, width: int, height: int, max_spp: int) -> Estimate:
-    """The round's :class:`Estimate` of every pixel from its :class:`Moments`."""
+    """The round's :class:`Estimate` of every pixel from its :class:`Moments`.
+
+    ``v`` of all the pixel's samples, and of the halves before and in its last level (two
+    independent estimates for :func:`shrink`), each over the pooled means of its samples
+    (a noisy pixel's denominator steadied), then pooled.
+    """
     n = mi.Float(m.spp)
-    mean = _pooled_mean(m.sums, n, width, height)
-    u = pooled(relative_variance(m.sums, m.squares, n, mean), width, height)
-    alloc, _ = shrink(u, *_halves(m, width, height))
+    half = 0.5 * n
+    parts = ((m.sums, m.squares, n), (m.sums_before, m.squares_before, half),
+             (m.sums - m.sums_before, m.squares - m.squares_before, half))
+    means = pooled_all([sums[c] / count for sums, _, count in parts for c in range(3)],
+                       width, height)
+    v = [relative_variance(sums, squares, count, mi.Color3f(means[3 * k:3 * k + 3]))
+         for k, (sums, squares, count) in enumerate(parts)]
+    u, lower, upper = pooled_all(v, width, height)
+    alloc, _ = shrink(u, lower, upper)
     d2 = mi.Float(0.0)
     for c in range(3):
-        change = m.sums[c] / n - dr.select(n >= 2.0, m.sums_before[c] / (0.5 * n),
-                                           m.sums[c] / n)
-        d2 += change * change / (mean[c] * mean[c] + EPSILON * EPSILON)
+        change = m.sums[c] / n - dr.select(n >= 2.0, m.sums_before[c] / half, m.sums[c] / n)
+        d2 += change * change / (means[c] * means[c] + EPSILON * EPSILON)
     gain = alloc / (2.0 * n * n)  # the first item's gain per sample
     low, high = KEY_OCTAVES
     # A pixel without an estimate (one sample) goes first; log2(0) = -inf clamps to the bottom.

@@ -18,6 +18,7 @@ sequence and so itself a well-distributed set.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import math
 import time
@@ -32,7 +33,7 @@ from . import allocation
 from .estimators import relative_error
 from .moments import BudgetSums, ThresholdSums
 from .plan import Plan, check_variant
-from .splat import Splat
+from .splat import Splat, noise_factor
 from .frame import Frame
 from .trace import MAX_LANES, Tracer
 
@@ -266,6 +267,13 @@ class _Allocation:
         dr.scatter(self.spp, dr.gather(mi.UInt32, self.spp, pixels) * 2, pixels)
         return lanes
 
+    def summarize(self, est: allocation.Estimate) -> allocation.Summary:
+        """:func:`render.allocation.summarize`, its calibration scaled by the film filter's
+        :func:`render.splat.noise_factor` (a filtered pixel mixes its neighbours' means)."""
+        summary = allocation.summarize(est)
+        factor = noise_factor(self.tracer.sensor.film().rfilter())
+        return dataclasses.replace(summary, q=summary.q * factor)
+
     def estimate(self) -> allocation.Estimate:
         frame = self.tracer.frame
         return allocation.estimate(self.sums.moments(self.spp), width=frame.width,
@@ -296,7 +304,7 @@ def _allocated_levels(tracer: Tracer, plan: Plan, progress: _Progress) -> Levels
     spent = pilot * pixels
     while True:
         est = state.estimate()
-        summary = allocation.summarize(est)
+        summary = state.summarize(est)
         if plan.target is not None:
             reduction = summary.q * summary.error - plan.target * pixels
             if reduction <= 0:
@@ -326,7 +334,7 @@ def _allocated_levels(tracer: Tracer, plan: Plan, progress: _Progress) -> Levels
 def _finish(state: _Allocation) -> Levels:
     """The :class:`Levels` of an allocated render, with its error map and predictions."""
     est = state.estimate()
-    summary = allocation.summarize(est)
+    summary = state.summarize(est)
     pixels = state.tracer.frame.pixels
     mean_spp = sum(state.wavefronts) / pixels
     error = dr.sqrt(summary.q * est.error)

@@ -22,7 +22,7 @@ from sampler.files import atomic_path
 from . import images
 from sampler import checks
 
-from .plan import DEFAULT_THRESHOLD
+from .plan import DEFAULT_THRESHOLD, MAX_SPP, Plan
 
 #: Variant used when none is given.
 DEFAULT_VARIANT = "llvm_ad_rgb"
@@ -101,6 +101,9 @@ def render_image(path: str | Path, *, out: str | Path | None = None,
     if len(rules) > 1:
         raise ValueError(f"give one of --threshold, --budget or --target, not "
                          f"{' and '.join('--' + k for k in rules)}")
+    if rules:  # the rule's values, checked before Mitsuba wraps an error in its own
+        Plan(**{k: float(v) if isinstance(v, int) else v for k, v in rules.items()},
+             max_spp=MAX_SPP)
     if spp < 0:
         raise ValueError(f"spp must be >= 0 (0: the scene's count), got {spp}")
     scene = load(path, variant, parse_defines(list(defines)))

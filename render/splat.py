@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 
 from .frame import Frame
 
@@ -63,6 +64,20 @@ def footprint_radius(rfilter: mi.ReconstructionFilter) -> int:
     """``n``: a sample splats into the ``(2n + 1)^2`` pixels around its own (as
     ``ImageBlock.put``), ``n = ceil(radius - 1/2)``; 0 for ``box``."""
     return 0 if rfilter.is_box_filter() else max(0, math.ceil(rfilter.radius() - 0.5))
+
+
+def noise_factor(rfilter: mi.ReconstructionFilter, steps: int = 256) -> float:
+    """The share of a pixel's own noise variance its developed value keeps: ``(sum_k
+    A_k^2)^2``, ``A_k`` the filter's mean weight over pixel ``k`` of the footprint (a
+    separable 2D filter), normalized to sum 1. With each sample weighted by ``1 / N_p``, a
+    developed pixel is ``sum_k A_k m_k``, a mix of independent per-pixel means; 1 for
+    ``box``, 0.27 for Mitsuba's default ``gaussian``."""
+    n = footprint_radius(rfilter)
+    x = (np.arange((2 * n + 1) * steps) + 0.5) / steps - (n + 0.5)
+    weights = np.asarray(rfilter.eval(mi.Float(x)), dtype=np.float64)
+    mean = weights.reshape(2 * n + 1, steps).mean(axis=1)
+    share = mean / mean.sum()
+    return float(np.sum(share * share) ** 2)
 
 
 def _weights(rfilter: mi.ReconstructionFilter, rel: mi.Float, taps: int) -> list:

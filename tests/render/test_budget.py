@@ -167,3 +167,26 @@ def test_the_target_rule_stops_at_its_estimate():
     assert expected_error(v, result.spp) == pytest.approx(target, rel=0.35)
     uniform_spp = np.mean(v) / target
     assert result.samples / (RES * RES) < uniform_spp
+
+
+@pytest.mark.parametrize("rule", [{"budget": 6.0}, {"target": 0.002}])
+def test_both_rules_through_the_integrator(rule):
+    """<integrator type="adaptive"> with a budget or a target renders through mi.render with
+    the film's filter (Mitsuba's Cornell box, gaussian): the spp channel and last_spp agree,
+    the budget holds, the target's estimate is reached, and last_prediction reports them."""
+    render.register()
+    scene = mi.cornell_box()
+    scene["sensor"]["film"].update({"width": 24, "height": 16})
+    scene["sensor"]["sampler"] = {"type": "pmj02", "sample_count": 64}
+    scene["integrator"] = {"type": "adaptive", **rule, "channels": "spp",
+                           "nested": scene["integrator"]}
+    scene = mi.load_dict(scene)
+    image = np.asarray(mi.render(scene, spp=64))
+    integrator = scene.integrator()
+    assert (image[..., -1] == integrator.last_spp).all()
+    estimated, gain = integrator.last_prediction
+    assert gain > 0
+    if "budget" in rule:
+        assert 0.9 * 6 * 24 * 16 <= integrator.last_samples <= 6 * 24 * 16
+    else:
+        assert estimated <= 0.002 and integrator.last_spp.max() > 8

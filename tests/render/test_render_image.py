@@ -40,6 +40,25 @@ def test_adaptive_render_of_a_shipped_scene_file(tmp_path):
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temp files
 
 
+@pytest.mark.parametrize("rule, value", [("--budget", "6"), ("--target", "0.02")])
+def test_budget_and_target_rules_from_the_command_line(rule, value, tmp_path, capsys):
+    """--budget spends at most 6 spp on average (and nearly all of it), --target stops at an
+    estimated relMSE of at most 0.02; both print their estimate and predicted gain."""
+    out = tmp_path / "b.exr"
+    assert cli.main(["image", str(ROOM), "-o", str(out), "--adaptive", rule, value,
+                     "--spp", "64", "-D", "res=16"]) == 0
+    spp = np.round(channels(out)["spp"])
+    printed = capsys.readouterr().out
+    assert "estimated relMSE" in printed and "predicted gain" in printed
+    if rule == "--budget":
+        assert 0.9 * 6 * 256 <= spp.sum() <= 6 * 256
+    else:
+        estimated = float(printed.split("estimated relMSE ")[1].split(",")[0])
+        assert estimated <= 0.02 and spp.min() >= 8
+    with pytest.raises(SystemExit):  # the rules exclude each other
+        cli.main(["image", str(ROOM), "--adaptive", "--budget", "6", "--threshold", "0.01"])
+
+
 def test_uniform_render_and_defines(tmp_path, capsys):
     out = tmp_path / "u.exr"
     assert cli.main(["image", str(ROOM), "-o", str(out), "-D", "res=12", "-D", "spp=4"]) == 0
@@ -55,6 +74,12 @@ def test_uniform_render_and_defines(tmp_path, capsys):
     (["image", str(ROOM), "-D", "=3"], "name=value"),
     (["image", str(ROOM), "--adaptive", "--spp", "48", "-D", "res=8"], "power of two"),
     (["image", str(ROOM), "--time-limit", "2"], "needs --adaptive"),
+    (["image", str(ROOM), "--budget", "8"], "--budget needs --adaptive"),
+    (["image", str(ROOM), "--adaptive", "--budget", "0", "-D", "res=8"], "budget must be >= 1"),
+    (["image", str(ROOM), "--adaptive", "--budget", "nan", "-D", "res=8"], "budget must be >= 1"),
+    (["image", str(ROOM), "--adaptive", "--budget", "32", "--spp", "16", "-D", "res=8"],
+     "must not exceed max_spp"),
+    (["image", str(ROOM), "--adaptive", "--target", "0", "-D", "res=8"], "target must be"),
     (["image", str(ROOM), "-o", "out.png"], ".exr"),
 ])
 def test_bad_input_is_one_message_and_status_2(argv, message, tmp_path, monkeypatch, capsys):
