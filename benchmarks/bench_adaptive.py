@@ -6,7 +6,9 @@ On the default scene (``dof``, thin lens, ``direct``) with ``<sampler type="elim
 - ``uniform``: ``mi.render(scene, spp=64)`` with that filter (to numpy);
 - ``adaptive``: :func:`render.adaptive` at the default threshold;
 - ``adaptive_all``: :func:`render.adaptive` at threshold 0: the uniform samples through the
-  adaptive loop (every level traced), which prices the loop and the splat at equal samples.
+  adaptive loop (every level traced), which prices the loop and the splat at equal samples;
+- ``budget``: the budget rule (:mod:`render.allocation`) with the threshold run's mean spp:
+  its time ratio against its samples ratio (both to ``uniform``) is the price of its rounds.
 
 Every render runs once cold, then ``--repeats`` warm rounds interleaved over all of them (a
 slow spell on a shared machine hits every configuration alike); a time is the fastest warm
@@ -70,14 +72,16 @@ def renders(scene: mi.Scene) -> dict:
         image = np.asarray(mi.render(scene, spp=SPP, seed=0))
         return image, image.shape[0] * image.shape[1] * SPP
 
-    def adaptive_at(threshold: float):
+    def adaptive_at(**rule: float):
         def run():
-            result = adaptive(scene, threshold=threshold, max_spp=SPP, seed=0)
+            result = adaptive(scene, **rule, max_spp=SPP, seed=0)
             return result.image, result.samples
         return run
 
-    return {"uniform": uniform, "adaptive": adaptive_at(DEFAULT_THRESHOLD),
-            "adaptive_all": adaptive_at(0.0)}
+    threshold_spp = adaptive(scene, threshold=DEFAULT_THRESHOLD, max_spp=SPP, seed=0).spp
+    return {"uniform": uniform, "adaptive": adaptive_at(threshold=DEFAULT_THRESHOLD),
+            "adaptive_all": adaptive_at(threshold=0.0),
+            "budget": adaptive_at(budget=float(threshold_spp.mean()))}
 
 
 def time_all(jobs: dict, repeats: int) -> tuple[dict, dict, dict]:
@@ -257,10 +261,14 @@ def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool,
     for f in FILTERS:
         row = {name: {"seconds": round(best[(f, name)], 4), "cpu_seconds": round(cpu[(f, name)], 4),
                       "samples": outputs[(f, name)][1]}
-               for name in ("uniform", "adaptive", "adaptive_all")}
-        row["time_ratio"] = round(best[(f, "adaptive")] / best[(f, "uniform")], 4)
-        row["cpu_ratio"] = round(cpu[(f, "adaptive")] / cpu[(f, "uniform")], 4)
-        row["sample_ratio"] = round(outputs[(f, "adaptive")][1] / outputs[(f, "uniform")][1], 4)
+               for name in ("uniform", "adaptive", "adaptive_all", "budget")}
+        for run, prefix in (("adaptive", ""), ("budget", "budget_")):
+            row[prefix + "time_ratio"] = round(best[(f, run)] / best[(f, "uniform")], 4)
+            row[prefix + "cpu_ratio"] = round(cpu[(f, run)] / cpu[(f, "uniform")], 4)
+            row[prefix + "sample_ratio"] = round(outputs[(f, run)][1]
+                                                 / outputs[(f, "uniform")][1], 4)
+        row["budget_time_over_samples"] = round(row["budget_time_ratio"]
+                                                / row["budget_sample_ratio"], 4)
         if with_quality and f == "gaussian":  # the filter the quality target is set for
             q = quality(scenes[f][0], res, {n: outputs[(f, n)] for n in ("uniform", "adaptive")})
             row["quality"] = q
@@ -287,8 +295,8 @@ def bench(res: int, repeats: int, *, with_quality: bool, with_profile: bool,
 
 def table(results: dict) -> str:
     rows = ["| res | filter | uniform s | adaptive s | time % | CPU time % | samples % "
-            "| relMSE x | FLIP x |",
-            "|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+            "| relMSE x | FLIP x | budget s | time % | samples % | time / samples |",
+            "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for res, r in results.items():
         for f in FILTERS:
             x = r[f]
@@ -296,7 +304,10 @@ def table(results: dict) -> str:
                         f"| {x['adaptive']['seconds']:.3f} | {100 * x['time_ratio']:.1f} "
                         f"| {100 * x['cpu_ratio']:.1f} "
                         f"| {100 * x['sample_ratio']:.1f} | {x.get('relmse_ratio', math.nan):.3f} "
-                        f"| {x.get('flip_ratio', math.nan):.3f} |")
+                        f"| {x.get('flip_ratio', math.nan):.3f} | {x['budget']['seconds']:.3f} "
+                        f"| {100 * x['budget_time_ratio']:.1f} "
+                        f"| {100 * x['budget_sample_ratio']:.1f} "
+                        f"| {x['budget_time_over_samples']:.3f} |")
     costs = [(res, r["box"]["pixel_cost"]) for res, r in results.items()
              if "pixel_cost" in r["box"]]
     if costs:

@@ -30,7 +30,7 @@ import mitsuba as mi
 import numpy as np
 
 from .allocation import DEFAULT_SHARE
-from .levels import Callback, develop, render_levels
+from .levels import Callback, Levels, develop, render_levels
 from .plan import DEFAULT_MIN_SPP, Plan, check_channels
 
 __all__ = ["AdaptiveResult", "adaptive", "nested_integrator"]
@@ -70,6 +70,14 @@ def nested_integrator(scene: mi.Scene) -> mi.Integrator:
     return getattr(integrator, "nested", integrator)
 
 
+def _sensor(scene: mi.Scene, index: int) -> mi.Sensor:
+    """Sensor ``index`` of ``scene``; ValueError for anything but an index of one."""
+    sensors = scene.sensors()
+    if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(sensors):
+        raise ValueError(f"sensor must be an index below {len(sensors)}, got {index!r}")
+    return sensors[index]
+
+
 def adaptive(scene: mi.Scene, *, threshold: float | None = None, budget: float | None = None,
              target: float | None = None, max_spp: int = 64, min_spp: int = DEFAULT_MIN_SPP,
              estimator: str = "difference", seed: int = 0, callback: Callback | None = None,
@@ -107,16 +115,14 @@ def adaptive(scene: mi.Scene, *, threshold: float | None = None, budget: float |
     callback : Callback, optional
         Called after each level or round (:data:`render.levels.Callback`).
     sampler, integrator : optional
-        Default to the sensor's sampler and to the scene's integrator (the nested one if the
-        scene uses ``<integrator type="adaptive">``). A sampler with ``seed_lanes(seed,
-        pixel, sample)`` draws exactly sample ``s`` of pixel ``p``'s sequence; any other
-        sampler is seeded afresh each pass with ``seed(pass seed, wavefront size)``.
+        The sensor's sampler and the scene's (nested) integrator by default. A sampler with
+        ``seed_lanes(seed, pixel, sample)`` draws sample ``s`` of pixel ``p``'s sequence;
+        any other is seeded afresh each pass.
     sensor : int
         Index of the sensor.
     estimates : dict, optional
-        Threshold rule, for analysis: receives ``estimates[N] = (pixels, error)`` after
-        each level ``N < max_spp`` (flat pixel indices and their estimates, numpy; one more
-        host read a level).
+        Threshold rule, for analysis: ``estimates[N] = (pixels, error)`` after each level
+        ``N < max_spp`` (numpy; one more host read a level).
     time_limit : float
         No level starts after this many seconds (0: none).
     channels : tuple of str
@@ -128,18 +134,14 @@ def adaptive(scene: mi.Scene, *, threshold: float | None = None, budget: float |
 
     Examples
     --------
-    >>> result = adaptive(scene, budget=16, max_spp=256)          # doctest: +SKIP
-    >>> result.samples <= 16 * result.spp.size, result.predicted_gain  # doctest: +SKIP
-    (True, 2.7)
+    >>> adaptive(scene, budget=16, max_spp=256).predicted_gain  # doctest: +SKIP
+    2.7
     """
     plan = Plan(threshold=threshold, budget=budget, target=target, max_spp=max_spp,
                 min_spp=min_spp, estimator=estimator, dilation=dilation,
                 time_limit=time_limit, share=share)
     channels = check_channels(channels)
-    sensors = scene.sensors()
-    if isinstance(sensor, bool) or not isinstance(sensor, int) or not 0 <= sensor < len(sensors):
-        raise ValueError(f"sensor must be an index below {len(sensors)}, got {sensor!r}")
-    sensor_obj = sensors[sensor]
+    sensor_obj = _sensor(scene, sensor)
     sampler = sensor_obj.sampler() if sampler is None else sampler
     integrator = nested_integrator(scene) if integrator is None else integrator
 
@@ -148,13 +150,17 @@ def adaptive(scene: mi.Scene, *, threshold: float | None = None, budget: float |
     levels = render_levels(scene, sensor_obj, sampler, integrator, plan, seed=seed,
                            callback=callback, estimates=estimates, aovs=aovs)
     image = develop(sensor_obj.film(), aovs + list(channels), levels.block(channels))
+    return _result(levels, image, t0)
+
+
+def _result(levels: Levels, image: mi.TensorXf, t0: float) -> AdaptiveResult:
+    """The :class:`AdaptiveResult` of a render that started at ``t0`` (evaluates it)."""
     dr.eval(image, levels.spp, levels.error)
     image_np = np.asarray(image, dtype=np.float32)
     spp_np = levels.frame.crop(np.asarray(levels.spp, dtype=np.int64))
     error_np = levels.frame.crop(np.asarray(levels.error, dtype=np.float32))
-    seconds = time.perf_counter() - t0
     return AdaptiveResult(image=image_np, spp=spp_np, samples=int(sum(levels.wavefronts)),
-                          seconds=seconds, passes=len(levels.wavefronts),
+                          seconds=time.perf_counter() - t0, passes=len(levels.wavefronts),
                           wavefronts=tuple(levels.wavefronts), error=error_np,
                           predicted_error=levels.predicted_error,
                           predicted_gain=levels.predicted_gain)

@@ -36,8 +36,8 @@ import numpy as np
 from .frame import Frame
 
 #: Most floats of a target times CPU threads for which sums are added without atomics
-#: (``ReduceMode.Expand``: one copy of the target per thread, LLVM only; measured 2.3x
-#: faster than ``Local`` at 512 x 512 with 8 samples a pixel, before packets).
+#: (``ReduceMode.Expand``: one copy of the target per thread, LLVM only; the copies bound
+#: the memory it may take).
 EXPAND_LIMIT = 2**26
 #: Most floats of one packet scatter-add.
 PACKET = 4
