@@ -174,7 +174,7 @@ def shrink(u: mi.Float, lower: mi.Float, upper: mi.Float) -> tuple[mi.Float, flo
     mean, square, noise_sq = (float(x[0]) for x in stats)
     spread = square - mean * mean
     kappa = max(0.0, 1.0 - 0.25 * noise_sq / spread) if spread > 0 else 0.0
-    return dr.exp(mean + kappa * (t - mean)), kappa
+    return dr.exp(mean + kappa * (t - mean)) - floor, kappa
 
 
 def estimate(m: Moments, *, width: int, height: int, max_spp: int) -> Estimate:
