@@ -24,14 +24,17 @@ of gain per sample (ties: pixel order) while they fit, so the total never exceed
 ``budget x pixels`` and falls short of it by less than the cheapest doubling left.
 
 Estimates that do not decide on one draw. ``v_i`` comes from all of the pixel's samples so
-far (its RGB sums and squared sums), then half of it is replaced by the mean over its 3 x 3
-neighbourhood (:func:`pooled`): a pixel whose samples happen to agree still takes the level
-its neighbours need. The error estimate is calibrated once per round by
-``q = sum_i d_i^2 / sum_i v_i / n_i`` over all pixels, with ``d_i`` the relative difference of
-the pixel's mean before and after its last level: for independent samples both sums estimate
-the same error (``q ~ 1``); stratified and blue-noise sets lower the real error below
-``v / n`` and ``q`` follows it. ``q`` scales every estimate alike, so it changes the reported
-error and the target rule's stop, never the order of the items.
+far (its RGB sums and squared sums), over means pooled with the 3 x 3 neighbourhood (a noisy
+pixel's denominator steadied); then half of it is replaced by its 3 x 3 neighbourhood mean
+(:func:`pooled`): a pixel whose samples happen to agree still takes the level its neighbours
+need. ``v / n`` is the error of independent samples; stratified and blue-noise sets have
+less, by a factor that varies over the image (smooth regions converge faster). So each
+estimate is calibrated by ``q_i = sum d^2 / sum v / n`` over the 9 x 9 pixels around it
+(:func:`calibration`), with ``d`` the relative change of a pixel's mean over its last level,
+whose square estimates the error of the mean before it (``e(n/2) - e(n)``, which is
+``e(n)`` for independent samples): the prediction follows the sampler. The spread of the
+estimates that their noise explains is then taken out (:func:`shrink`, from two
+independent half-sample estimates), so pixels alike but for noise take the same levels.
 
 Defensive share. The pilot gives every pixel ``max(min_spp, 2^floor(log2(share x budget)))``
 samples (:func:`pilot_level`), so whatever the estimates, no pixel has fewer and the image's
@@ -52,8 +55,9 @@ import numpy as np
 from .estimators import EPSILON
 
 __all__ = ["BINS_PER_OCTAVE", "DEFAULT_SHARE", "FILL_SHARE", "OWN_WEIGHT", "Estimate",
-           "Moments", "Summary", "budget_cut", "chosen", "estimate", "fill", "pilot_level",
-           "pooled", "pooled_all", "relative_variance", "shrink", "summarize", "target_cut"]
+           "Moments", "Summary", "budget_cut", "calibration", "chosen", "estimate", "fill",
+           "pilot_level", "pooled", "pooled_all", "relative_variance", "shrink", "summarize",
+           "target_cut", "window_sum"]
 
 #: Default defensive share: the part of the budget the pilot spreads uniformly.
 DEFAULT_SHARE = 1 / 8
@@ -138,17 +142,46 @@ def pooled_all(values: list[mi.Float], width: int, height: int) -> list[mi.Float
 class Estimate:
     """Per-pixel estimates of one round (flat over the sampled grid, lazy).
 
-    ``error``: the predicted relMSE term at the pixel's spp, before calibration (pooled
-    ``v / n``); ``alloc``: the same after :func:`shrink` (what the decisions use);
-    ``difference``: the squared relative change of its mean over its last level; ``spp``: its
+    ``error``: the predicted relMSE term at the pixel's spp (pooled and calibrated ``v /
+    n``); ``alloc``: the same after :func:`shrink` (what the decisions use); ``spp``: its
     samples; ``key``: the histogram bin of its first item (``-1``: at ``max_spp``).
     """
 
     error: mi.Float
     alloc: mi.Float
-    difference: mi.Float
     spp: mi.Float
     key: mi.Int32
+
+
+#: Radius of the window of :func:`calibration` (9 x 9 pixels), and the range of its factor.
+CALIBRATION_RADIUS = 4
+CALIBRATION_RANGE = (0.05, 4.0)
+
+
+def window_sum(x: mi.Float, width: int, height: int, radius: int) -> mi.Float:
+    """Sum of ``x`` over each pixel's (2 radius + 1)^2 window inside the grid: a row pass
+    then a column pass (``x`` and the row sums are evaluated first)."""
+    pixel = dr.arange(mi.UInt32, width * height)
+    y = mi.Int32(pixel // width)
+    xx = mi.Int32(pixel) - y * width
+    for step, coord, size in ((1, xx, width), (width, y, height)):
+        dr.eval(x)
+        total = dr.zeros(mi.Float, width * height)
+        for d in range(-radius, radius + 1):
+            inside = (coord + d >= 0) & (coord + d < size)
+            total += dr.gather(mi.Float, x, mi.UInt32(mi.Int32(pixel) + d * step), inside)
+        x = total
+    return x
+
+
+def calibration(difference: mi.Float, error: mi.Float, width: int, height: int) -> mi.Float:
+    """Each pixel's factor from independent samples' error to its sampler's: the observed
+    squared changes of the means over the predicted errors, summed over its window, within
+    :data:`CALIBRATION_RANGE` (1 where the window predicts no error)."""
+    observed = window_sum(difference, width, height, CALIBRATION_RADIUS)
+    predicted = window_sum(error, width, height, CALIBRATION_RADIUS)
+    low, high = CALIBRATION_RANGE
+    return dr.select(predicted > 0.0, dr.clip(observed / predicted, low, high), 1.0)
 
 
 #: Floor added to ``v`` before the logarithms of :func:`shrink`, relative to its image mean
@@ -193,18 +226,19 @@ def estimate(m: Moments, *, width: int, height: int, max_spp: int) -> Estimate:
     v = [relative_variance(sums, squares, count, mi.Color3f(means[3 * k:3 * k + 3]))
          for k, (sums, squares, count) in enumerate(parts)]
     u, lower, upper = pooled_all(v, width, height)
-    alloc, _ = shrink(u, lower, upper)
     d2 = mi.Float(0.0)
     for c in range(3):
         change = m.sums[c] / n - dr.select(n >= 2.0, m.sums_before[c] / half, m.sums[c] / n)
         d2 += change * change / (means[c] * means[c] + EPSILON * EPSILON)
+    u *= calibration(d2 / 3.0, u / n, width, height)
+    alloc, _ = shrink(u, lower, upper)
     gain = alloc / (2.0 * n * n)  # the first item's gain per sample
     low, high = KEY_OCTAVES
     # A pixel without an estimate (one sample) goes first; log2(0) = -inf clamps to the bottom.
     octave = dr.select(m.spp < 2, float(high), dr.log2(gain))
     octave = dr.select(dr.isnan(octave), float(low), octave)
     key = mi.Int32(dr.clip((octave - low) * BINS_PER_OCTAVE, 0.0, _BINS - 1.0))
-    return Estimate(u / n, alloc / n, d2 / 3.0, n, dr.select(m.spp < max_spp, key, -1))
+    return Estimate(u / n, alloc / n, n, dr.select(m.spp < max_spp, key, -1))
 
 
 @dataclass(frozen=True)
@@ -212,9 +246,10 @@ class Summary:
     """One round's histogram and sums, read to the host.
 
     ``count[b, l]`` and ``gain[b, l]``: pixels with first-item bin ``b`` at spp ``2^l``, and
-    the sum of their first items' gains (uncalibrated); ``error``: sum of the uncalibrated
-    errors; ``q``: the calibration; ``weighted``: sum of ``error x spp``, for the predicted
-    gain.
+    the sum of their first items' gains; ``error``: sum of the estimates; ``q``: the factor
+    from the estimates to the developed image's error (1 here; the film filter's
+    :func:`render.splat.noise_factor` is the caller's); ``weighted``: sum of ``error x spp``,
+    for the predicted gain.
     """
 
     count: np.ndarray
@@ -232,16 +267,15 @@ def summarize(est: Estimate) -> Summary:
     hist = dr.zeros(mi.Float, 2 * half)
     dr.scatter_add(hist, 1.0, slot, has_item)
     dr.scatter_add(hist, est.alloc * 0.5, slot + half, has_item)
-    totals = [dr.sum(est.error), dr.sum(est.difference), dr.sum(est.error * est.spp),
-              dr.sum(est.alloc)]
+    totals = [dr.sum(est.error), dr.sum(est.error * est.spp), dr.sum(est.alloc)]
     dr.eval(hist, totals)
     host = hist.numpy().astype(np.float64)
-    error, difference, weighted, alloc = (float(t[0]) for t in totals)
+    error, weighted, alloc = (float(t[0]) for t in totals)
     shape = (_BINS, LEVELS)
     # The shrunk estimates rank the items; their gains count at the unshrunk estimates' sum.
     scale = error / alloc if alloc > 0 else 0.0
     return Summary(count=host[:half].reshape(shape), gain=host[half:].reshape(shape) * scale,
-                   error=error, q=difference / error if error > 0 else 1.0, weighted=weighted)
+                   error=error, q=1.0, weighted=weighted)
 
 
 def _items(per_bin: np.ndarray, max_level: int, value: callable) -> np.ndarray:
