@@ -207,7 +207,9 @@ def shrink(u: mi.Float, lower: mi.Float, upper: mi.Float) -> tuple[mi.Float, flo
     mean, square, noise_sq = (float(x[0]) for x in stats)
     spread = square - mean * mean
     kappa = max(0.0, 1.0 - 0.25 * noise_sq / spread) if spread > 0 else 0.0
-    return dr.exp(mean + kappa * (t - mean)) - floor, kappa
+    # Opaque: a new mean or kappa each round must not make a new kernel.
+    mean_t, kappa_t = dr.opaque(mi.Float, mean), dr.opaque(mi.Float, kappa)
+    return dr.exp(mean_t + kappa_t * (t - mean_t)) - floor, kappa
 
 
 def estimate(m: Moments, *, width: int, height: int, max_spp: int) -> Estimate:
@@ -321,7 +323,7 @@ def target_cut(summary: Summary, reduction: float, max_spp: int) -> int:
 
 def chosen(est: Estimate, cut: int) -> mi.Bool:
     """The pixels whose first item lies at or above bin ``cut`` (lazy)."""
-    return est.key >= cut
+    return est.key >= dr.opaque(mi.Int32, cut)
 
 
 def fill(est: Estimate, remaining: int) -> mi.UInt32:
@@ -333,7 +335,8 @@ def fill(est: Estimate, remaining: int) -> mi.UInt32:
     taken = []
     while dr.width(candidates):
         cost = dr.gather(mi.Float, est.spp, candidates)
-        candidates = dr.gather(mi.UInt32, candidates, dr.compress(cost <= float(remaining)))
+        fits = cost <= dr.opaque(mi.Float, float(remaining))
+        candidates = dr.gather(mi.UInt32, candidates, dr.compress(fits))
         if dr.width(candidates) == 0:
             break
         cost = dr.gather(mi.Float, est.spp, candidates)

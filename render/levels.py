@@ -240,7 +240,8 @@ def _by_level(pixels: mi.UInt32, spp: mi.UInt32) -> dict[int, mi.UInt32]:
     out = {}
     for k, count in enumerate(counts.numpy()):
         if count:
-            out[1 << k] = dr.gather(mi.UInt32, pixels, dr.compress(log == k))
+            out[1 << k] = dr.gather(mi.UInt32, pixels,
+                                    dr.compress(log == dr.opaque(mi.UInt32, k)))
     return out
 
 

@@ -111,7 +111,8 @@ def doubling_lanes(by_level: dict[int, mi.UInt32]) -> Lanes:
             pixels += dr.width(active)
     joined = dr.zeros(mi.UInt32, pixels)
     for group, k in zip(groups, [g.count.bit_length() - 1 for g in groups]):
-        dr.scatter(joined, group.active, firsts[k] + dr.arange(mi.UInt32, dr.width(group.active)))
+        dr.scatter(joined, group.active,
+                   dr.opaque(mi.UInt32, firsts[k]) + dr.arange(mi.UInt32, dr.width(group.active)))
     lane = dr.arange(mi.UInt32, lanes)
     slot = mi.UInt32(0)
     for k in range(1, SLOTS):
