@@ -75,9 +75,12 @@ def test_quick_comparison_outputs(quick_compare):
         if p["kind"] == "uniform":
             assert p["relmse"][-1] < p["relmse"][0], name  # errors fall with samples
             assert all(n >= s * 32 * 32 for s, n in zip(p["spp"], p["samples"]))
-        else:
+        elif p["kind"] == "adaptive":  # a higher threshold stops pixels sooner
             assert p["samples"] == sorted(p["samples"], reverse=True), name
             assert all(0 <= m <= 1 for m in p["missed"])
+        else:  # a larger budget buys more samples, never more than budget x pixels
+            assert p["kind"] == "budget" and p["samples"] == sorted(p["samples"]), name
+            assert all(n <= b * 32 * 32 for b, n in zip(p["budget"], p["samples"])), name
     readme = (tmp_path / "README.md").read_text()
     assert "## Verdict" in readme and "![dof](dof.png)" in readme
     assert "## Equal-error comparison" in readme and (tmp_path / "equal_error_dof.png").is_file()
