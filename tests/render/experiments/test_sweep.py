@@ -186,10 +186,37 @@ def test_key_covers_configuration_and_code(tmp_path):
         path.write_text(original)
 
 
+def test_job_keys_and_fingerprints_are_pinned(tmp_path):
+    """A key is the first 24 hex digits of SHA-256 over the job's fields (JSON, sorted keys),
+    a NUL and the code fingerprint; the fingerprint is SHA-256 over ``path NUL content`` of
+    each source of CODE_FILES in sorted order. Digests pinned: a change of either rule would
+    re-run every stored job."""
+    common = {"scene": "dof", "scene_hash": "0123456789ab", "res": 16, "seed": 1,
+              "reference_spp": 256, "variant": "llvm_ad_rgb", "warm_repeats": 2}
+    budget = sweep.Job(kind="budget", sampler="elimination", spp=64, threshold=None, min_spp=8,
+                       budget=16.0, **common)
+    uniform = sweep.Job(kind="uniform", sampler="independent", spp=4, threshold=None,
+                        min_spp=None, **{**common, "seed": 0})
+    assert sweep.job_key(budget, "code") == "ccc29936e9d7362e6096f0a9"
+    assert sweep.job_key(uniform, "code") == "87b03ad6420e7c3cb725524d"
+    for path, text in {"render/adaptive.py": "a = 1\n", "render/cli.py": "cli\n",
+                       "sampler/mitsuba/sets.py": "s\n", "render/experiments/metrics.py": "m\n",
+                       "render/experiments/compare.py": "c\n"}.items():
+        (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / path).write_text(text)
+    # render/adaptive.py, render/experiments/metrics.py and sampler/mitsuba/sets.py count;
+    # the CLI and the report do not.
+    assert sweep.code_fingerprint(tmp_path) == (
+        "28341e1631859e05813a6c0374cd51ca3beb0ce47635eca312d17444e024cae5")
+
+
 def test_same_results():
     row = {"key": "k", "samples": 10, "seconds": 1.0, "relmse": 0.25, "flip": 0.1,
            "missed": None}
     assert sweep.same_results([row], [{**row, "seconds": 2.0, "relmse": 0.25 * (1 + 1e-9)}])
+    # The tolerance is 1e-6 relative: 9e-7 is the same result, 1.1e-6 is not.
+    assert sweep.same_results([row], [{**row, "flip": 0.1 * (1 + 9e-7)}])
+    assert not sweep.same_results([row], [{**row, "flip": 0.1 * (1 + 1.1e-6)}])
     assert not sweep.same_results([row], [{**row, "relmse": 0.25 * (1 + 1e-4)}])
     assert not sweep.same_results([row], [{**row, "samples": 11}])
     assert not sweep.same_results([row], [{**row, "missed": 0.0}])
