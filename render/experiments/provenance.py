@@ -18,7 +18,7 @@ import platform
 import subprocess
 from pathlib import Path
 
-__all__ = ["code_version", "machine"]
+__all__ = ["ROOT", "code_version", "machine"]
 
 #: The checkout (or installation) folder that holds the ``render`` package.
 ROOT = Path(__file__).resolve().parents[2]

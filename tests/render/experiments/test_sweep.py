@@ -3,6 +3,7 @@ cluster with a worker killed mid-sweep, a driver interrupted by SIGINT)."""
 
 import render  # noqa: F401, I001  first: it points Dr.Jit at a working libLLVM
 import contextlib
+import dataclasses
 import json
 import os
 import shutil
@@ -17,6 +18,7 @@ import pytest
 
 from render import cli, images
 from render.experiments import sweep
+from render.experiments.common import SAMPLERS
 
 ROOT = Path(__file__).resolve().parents[3]
 #: 10 jobs on 16x16 images: 2 seeds x (2 uniform samplers x 2 spp + 1 adaptive threshold).
@@ -149,11 +151,11 @@ def test_shipped_compare_configs_parse():
     assert quick.report == "compare" and len(quick.seeds) >= 2
     # The default grid names scenes and samplers that later work adds; its shape is checked
     # on the raw TOML.
-    data = sweep.tomllib.loads(compare.CONFIG.read_text())
+    data = sweep.config.tomllib.loads(compare.CONFIG.read_text())
     assert data["uniform"]["spp"] == [4, 8, 16, 32, 64, 128, 256]
     assert len(data["uniform"]["samplers"]) == 8 and data["adaptive"]["max_spp"] == 256
     assert set(data["uniform"]["samplers"]) | set(data["adaptive"]["samplers"]) <= set(
-        sweep.SAMPLERS)
+        SAMPLERS)
     assert max(data["adaptive"]["thresholds"]["cornell-box"]) >= 0.05
 
 
@@ -165,7 +167,7 @@ def test_key_covers_configuration_and_code(tmp_path):
     keys = {sweep.job_key(job, code)}
     for change in ({"seed": 7}, {"spp": 8}, {"scene_hash": "0" * 12}, {"warm_repeats": 5},
                    {"variant": "cuda_ad_rgb"}):
-        keys.add(sweep.job_key(sweep.dataclasses.replace(job, **change), code))
+        keys.add(sweep.job_key(dataclasses.replace(job, **change), code))
     keys.add(sweep.job_key(job, "another code"))
     assert len(keys) == 7
     # The fingerprint follows the renderer and the samplers, not the reports or the CLI.
@@ -177,8 +179,11 @@ def test_key_covers_configuration_and_code(tmp_path):
     for harmless in ("render/experiments/compare.py", "render/cli.py", "sampler/cli.py"):
         (tmp_path / harmless).write_text((tmp_path / harmless).read_text() + "\n# note\n")
     assert sweep.code_fingerprint(tmp_path) == before
+    package = sorted(p.relative_to(ROOT).as_posix()
+                     for p in (ROOT / "render/experiments/sweep").glob("*.py"))
+    assert len(package) == 7  # the sweep package's own modules count, each of them
     for relevant in ("render/adaptive.py", "sampler/mitsuba/elimination.py",
-                     "render/experiments/metrics.py"):
+                     "render/experiments/metrics.py", *package):
         path = tmp_path / relevant
         original = path.read_text()
         path.write_text(original + "\n# change\n")
@@ -249,7 +254,7 @@ def test_failed_job_is_recorded_and_retried(tmp_path, monkeypatch):
             raise RuntimeError("lost the device")
         return real(job, key, *args)
 
-    monkeypatch.setattr(sweep, "run_job", flaky)
+    monkeypatch.setattr(sweep.driver, "run_job", flaky)
     config = sweep.parse_config({**CONFIG, "seeds": [0], "adaptive": {},
                                  "uniform": {"samplers": ["independent"], "spp": [4]}})
     with pytest.raises(RuntimeError, match="1 of 1 jobs failed after 0 retries"):
@@ -277,7 +282,7 @@ def test_interrupt_inside_a_job_stops_the_inline_sweep(tmp_path, monkeypatch):
                                ) from KeyboardInterrupt()
         return real(job, key, *args)
 
-    monkeypatch.setattr(sweep, "run_job", interrupted_second)
+    monkeypatch.setattr(sweep.driver, "run_job", interrupted_second)
     config = sweep.parse_config({**CONFIG, "seeds": [0], "adaptive": {},
                                  "uniform": {"samplers": ["independent"], "spp": [4, 16]}})
     with pytest.raises(KeyboardInterrupt):
@@ -299,7 +304,7 @@ def test_worker_with_other_code_or_scene_refuses(embedded, tmp_path):
     (ref,) = (out / "cache").glob("reference-*.exr")
     with pytest.raises(RuntimeError, match="sources differ"):
         sweep.run_job(job, "k", str(ref), str(tmp_path), "0" * 64)
-    other = sweep.dataclasses.replace(job, scene_hash="0" * 12)
+    other = dataclasses.replace(job, scene_hash="0" * 12)
     with pytest.raises(RuntimeError, match="scene 'dof' differs"):
         sweep.run_job(other, "k", str(ref), str(tmp_path), sweep.code_fingerprint())
     assert not (tmp_path / "images").exists()
