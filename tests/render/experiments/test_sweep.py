@@ -269,17 +269,32 @@ def test_failed_job_is_recorded_and_retried(tmp_path, monkeypatch):
         store.close()
 
 
-def test_interrupt_inside_a_job_stops_the_inline_sweep(tmp_path, monkeypatch):
-    """Ctrl-C while the second job renders (a RuntimeError from KeyboardInterrupt, as Dr.Jit
-    hands it back): the sweep stops with KeyboardInterrupt, the first row is kept, and the job
-    is not filed as failed (a rerun runs it)."""
+def _chained_interrupt() -> None:
+    """Ctrl-C as Dr.Jit hands it back from inside mi.render: chained to a RuntimeError."""
+    raise RuntimeError("error while performing a custom operation") from KeyboardInterrupt()
+
+
+def _parser_interrupt() -> None:
+    """Ctrl-C as Mitsuba's scene parser hands it back from a Python plugin's constructor: a
+    new RuntimeError that names it in its message only."""
+    try:
+        signal.raise_signal(signal.SIGINT)
+    except KeyboardInterrupt:
+        pass
+    raise RuntimeError("failed to instantiate sampler plugin: KeyboardInterrupt")
+
+
+@pytest.mark.parametrize("interrupt", [_chained_interrupt, _parser_interrupt])
+def test_interrupt_inside_a_job_stops_the_inline_sweep(tmp_path, monkeypatch, interrupt):
+    """Ctrl-C while the second job renders or loads its scene: the sweep stops with
+    KeyboardInterrupt, the first row is kept, and the job is not filed as failed (a rerun
+    runs it)."""
     real, calls = sweep.run_job, []
 
     def interrupted_second(job, key, *args):
         calls.append(key)
         if len(calls) == 2:
-            raise RuntimeError("error while performing a custom operation"
-                               ) from KeyboardInterrupt()
+            interrupt()
         return real(job, key, *args)
 
     monkeypatch.setattr(sweep.driver, "run_job", interrupted_second)
@@ -288,6 +303,7 @@ def test_interrupt_inside_a_job_stops_the_inline_sweep(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         sweep.run(config, tmp_path, progress=False)
     assert len(calls) == 2 and len(_stored(tmp_path)) == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
     store = sweep.Store(tmp_path / sweep.STORE_NAME)
     try:
         assert store.failures() == []
