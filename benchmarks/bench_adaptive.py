@@ -4,9 +4,10 @@ On the default scene (``dof``, thin lens, ``direct``) with ``<sampler type="elim
 64 spp, the default threshold, for each resolution and each filter:
 
 - ``uniform``: ``mi.render(scene, spp=64)`` with that filter (to numpy);
-- ``adaptive``: :func:`render.adaptive` at the default threshold;
-- ``adaptive_all``: :func:`render.adaptive` at threshold 0: the uniform samples through the
-  adaptive loop (every level traced), which prices the loop and the splat at equal samples.
+- ``adaptive``: :func:`render.adaptive.adaptive` at the default threshold;
+- ``adaptive_all``: :func:`render.adaptive.adaptive` at threshold 0: the uniform samples
+  through the adaptive loop (every level traced), which prices the loop and the splat at equal
+  samples.
 
 Every render runs once cold, then ``--repeats`` warm rounds interleaved over all of them (a
 slow spell on a shared machine hits every configuration alike); a time is the fastest warm

@@ -19,8 +19,9 @@ Pure functions over the result rows of a sweep (one dict per rendered job, with 
 - :func:`report` writes one figure per scene and returns the Markdown section;
   :func:`headline` the per-scene equal-error speedups for the project README.
 
-Trying it on real rows (a small grid, plain ``mi.render`` and :func:`render.adaptive`) is the
-end-to-end test in ``tests/render/experiments/test_equal_error.py``.
+Trying it on real rows (a small grid, plain ``mi.render`` and
+:func:`render.adaptive.adaptive`) is the end-to-end test in
+``tests/render/experiments/test_equal_error.py``.
 """
 
 from __future__ import annotations

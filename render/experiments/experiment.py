@@ -5,7 +5,7 @@ Runs, all on the same scene and resolution:
 - ``reference``: Mitsuba's ``independent`` sampler, ``reference_spp`` (>= 4096) samples per
   pixel in chunks, cached on disk (keyed by the scene's content, resolution and spp);
 - ``uniform``: plain ``mi.render`` with ``<sampler type="elimination">``, ``max_spp`` everywhere;
-- ``adaptive_ordered``: :func:`render.adaptive` with the same progressively ordered sets;
+- ``adaptive_ordered``: :func:`render.adaptive.adaptive` with the same progressively ordered sets;
 - ``adaptive_unordered``: the same sets served in a random order (``ordered=false``), same
   threshold: the paper's control, where the error estimate should fail;
 - ``adaptive_independent``, ``adaptive_ldsampler``: the adaptive loop with Mitsuba's samplers;

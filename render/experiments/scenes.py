@@ -81,9 +81,9 @@ def with_sampler(xml: str, plugin: dict) -> str:
 def with_rfilter(xml: str, rfilter: str) -> str:
     """The scene XML with every film's reconstruction filter replaced by type ``rfilter``.
 
-    For comparisons with :func:`render.adaptive`, whose pixel value is the plain mean of its
-    samples (a one-pixel box): ``with_rfilter(xml, "box")`` (``cornell-box`` ships with
-    Mitsuba's Gaussian). The reference is keyed by the XML, so it follows the filter.
+    For comparisons with :func:`render.adaptive.adaptive`, whose pixel value is the plain
+    mean of its samples (a one-pixel box): ``with_rfilter(xml, "box")`` (``cornell-box``
+    ships with Mitsuba's Gaussian). The reference is keyed by the XML, so it follows the filter.
     """
     if not isinstance(rfilter, str):
         raise TypeError(f"rfilter must be a filter type name, got {type(rfilter).__name__}")
