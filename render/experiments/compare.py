@@ -14,7 +14,8 @@ from the store without rendering):
    threshold);
 3. *Budget rule*: the budget rule per sampler over the config's budgets: samples, relMSE,
    the estimated relMSE and FLIP at each budget;
-4. the equal-error analysis of all of them (:mod:`.equal_error`), with computed verdicts.
+4. the equal-error analysis of all of them (:mod:`.equal_error`, written by
+   :mod:`.equal_error_report`), with computed verdicts.
 
 Writes ``rows.json`` (one row per job), ``compare.json`` (the seed means), one PNG plot per
 scene and ``README.md`` into the output folder, and :func:`compare` also the viewer page
@@ -31,7 +32,7 @@ import numpy as np
 
 from .. import images
 from ..plan import DEFAULT_THRESHOLD
-from . import equal_error, styles, sweep, verdicts
+from . import equal_error, equal_error_report, styles, sweep, verdicts
 from .common import markdown_table, save_figure
 from .viewer import write_page
 
@@ -241,7 +242,7 @@ def report(rows: list[dict], out: Path) -> None:
                   f"{verdicts.tie_band(equal_error.TOLERANCE['samples'])}):", "",
                   *budget_lines, ""]
     lines += _verdict(per_scene, pixels) + ["", READING, ""]
-    lines += [equal_error.report(rows, out), ""]
+    lines += [equal_error_report.report(rows, out), ""]
     for scene, methods in per_scene.items():
         lines += _scene_section(scene, methods, pixels[scene])
     images.write_text(out / "README.md", "\n".join(lines) + "\n")

@@ -9,6 +9,7 @@ import math
 import pytest
 
 from render.experiments import equal_error as ee
+from render.experiments import equal_error_report as eer
 
 PIXELS = 16  # res 4
 SPPS = (4, 8, 16, 32, 64, 128, 256)
@@ -178,7 +179,7 @@ def test_budget_rule_winning_relmse_and_losing_flip_is_said():
     # a=0.5 (loses against its 0.25): the verdicts name the trade; with FLIP a=0.1 they don't.
     def text(flip_a):
         rows = grid() + budget("budget-elimination", 0.1, flip_a=flip_a)
-        return "\n".join(ee._verdict_lines(ee.curves(rows)["s"]))
+        return "\n".join(eer._verdict_lines(ee.curves(rows)["s"]))
     assert "the least mean error against an even noise level" in text(0.5)
     assert "the least mean error against an even noise level" not in text(0.1)
 
@@ -206,7 +207,7 @@ def test_flipped_numbers_flip_the_headline():
 
 def test_report_writes_figures_and_tables(tmp_path):
     rows = grid() + uniform("uniform-elimination", 1.0, scene="t")
-    text = ee.report(rows, tmp_path)
+    text = eer.report(rows, tmp_path)
     assert (tmp_path / "equal_error_s.png").stat().st_size > 10_000
     assert (tmp_path / "equal_error_t.png").is_file()
     assert "### Scene `s`" in text and "### Scene `t`" in text
@@ -228,7 +229,7 @@ def test_report_writes_figures_and_tables(tmp_path):
 ])
 def test_log_ticks_are_few_and_round(lo, hi, expected):
     # Catches crowded or missing tick labels on the figures' log axes.
-    assert ee.log_ticks(lo, hi) == pytest.approx(expected)
+    assert eer.log_ticks(lo, hi) == pytest.approx(expected)
 
 
 @pytest.mark.parametrize("change, error", [
@@ -344,7 +345,7 @@ def test_end_to_end_on_rendered_rows(tmp_path):
     mi.set_variant("llvm_ad_rgb")
     rows = render_rows(cache=tmp_path / "cache")
     json.dumps(rows)  # rows are JSON-serializable, as the sweep stores them
-    text = ee.report(rows, tmp_path)
+    text = eer.report(rows, tmp_path)
     assert (tmp_path / "equal_error_dof.png").stat().st_size > 20_000
     assert "### Scene `dof`" in text and "`uniform-elimination` (the paper's claim" in text
     by_method = ee.curves(rows)["dof"]
