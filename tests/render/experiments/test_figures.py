@@ -6,7 +6,7 @@ import numpy as np
 
 import pytest
 
-from render.experiments import figures
+from render.experiments import figure_notes, figures
 
 PNGS = ["fig03_dart_vs_elimination.png", "fig05_radial_spectra.png", "fig06_rho_2d.png",
         "fig07_rho_dimensions.png", "fig10_progressive.png", "fig12_importance.png",
@@ -97,4 +97,4 @@ def test_table1_cells_take_the_best_of_short_calls(monkeypatch, readings, best, 
 
 
 def test_table1_rates_keep_two_digits_below_ten_thousand():
-    assert [figures._thousands(r) for r in (450, 5_900, 28_000)] == ["0.45K", "5.9K", "28K"]
+    assert [figure_notes._thousands(r) for r in (450, 5_900, 28_000)] == ["0.45K", "5.9K", "28K"]

@@ -148,10 +148,10 @@ def _fig5(low_end, peak_end_065):
 
 def test_figure_notes_checks_flip_with_the_numbers():
     # Catches the figures README's fixed "as in the paper" / "as the paper describes".
-    from render.experiments import figures
+    from render.experiments import figure_notes
 
-    holds = figures._fig5_check(_fig5(low_end=0.08, peak_end_065=1.8))
-    fails = figures._fig5_check(_fig5(low_end=1.2, peak_end_065=0.9))
+    holds = figure_notes._fig5_check(_fig5(low_end=0.08, peak_end_065=1.8))
+    fails = figure_notes._fig5_check(_fig5(low_end=1.2, peak_end_065=0.9))
     assert "grow with M/N holds here" in holds and "beta = 0.65 wins" in holds
     assert "grow with M/N does not hold here" in fails and "beta = 0.65 loses" in fails
 
@@ -160,9 +160,9 @@ def test_figure_notes_checks_flip_with_the_numbers():
         return {"ratios": [4, 10], "beta=0": curve,
                 "beta=0.65": {"rho": [0.678, rho_065_at_10], "rho_hat": [0.777, 0.8]}}
 
-    assert "keeps growing holds here" in figures._fig6_check(fig6(0.75))
-    assert "keeps growing does not hold here" in figures._fig6_check(fig6(0.68))
-    assert figures._fig6_check(fig6(0.75)).count("it agrees") == 4
+    assert "keeps growing holds here" in figure_notes._fig6_check(fig6(0.75))
+    assert "keeps growing does not hold here" in figure_notes._fig6_check(fig6(0.68))
+    assert figure_notes._fig6_check(fig6(0.75)).count("it agrees") == 4
 
     def fig7(high_d_curve):
         out = {"ratios": [1, 2, 8], "2D": {"rho_hat": [0.47, 0.7, 0.81]},
@@ -170,8 +170,8 @@ def test_figure_notes_checks_flip_with_the_numbers():
         out.update({f"{d}D": {"rho_hat": high_d_curve} for d in range(4, 11)})
         return out
 
-    assert "every dimension holds here" in figures._fig7_check(fig7([0.45, 0.5, 0.55]))
-    falling = figures._fig7_check(fig7([0.45, 0.6, 0.5]))
+    assert "every dimension holds here" in figure_notes._fig7_check(fig7([0.45, 0.5, 0.55]))
+    falling = figure_notes._fig7_check(fig7([0.45, 0.6, 0.5]))
     assert "every dimension does not hold here" in falling and "4D (peak 0.600" in falling
 
 
@@ -180,12 +180,12 @@ def test_figure_notes_scaling_claim_follows_the_exponents():
     import json
     from pathlib import Path
 
-    from render.experiments import figures
+    from render.experiments import figure_notes
 
     results = json.loads((Path(__file__).parents[3] / "results/figures/figures.json")
                          .read_text())
     results["table1"]["exponents"] = {"2": 1.1, "3": 1.2}
-    assert "grows near N log N holds here" in figures._notes(results)
+    assert "grows near N log N holds here" in figure_notes.notes(results)
     results["table1"]["exponents"] = {"2": 1.1, "3": 2.0}
-    notes = figures._notes(results)
+    notes = figure_notes.notes(results)
     assert "grows near N log N does not hold here" in notes and "not in 3D" in notes
