@@ -21,6 +21,8 @@ from .estimators import ESTIMATORS
 from .experiments import scenes
 from .interrupt import interrupted
 
+__all__ = ["main"]
+
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -29,6 +31,13 @@ def _parser() -> argparse.ArgumentParser:
                     "(Yuksel 2015, Sec. 5.1). Without a command: the experiment on the "
                     f"default scene ({scenes.DEFAULT_SCENE!r}) into results/<scene>/.")
     sub = parser.add_subparsers(dest="command")
+    for add in (_add_experiment, _add_comparison, _add_figures, _add_view, _add_bench,
+                _add_image):
+        add(sub)
+    return parser
+
+
+def _add_experiment(sub: argparse._SubParsersAction) -> None:
     exp = sub.add_parser("experiment", help="reference, uniform and adaptive renders, "
                                             "compared (summary.json, README.md, pictures)")
     exp.add_argument("--scene", default=scenes.DEFAULT_SCENE,
@@ -47,6 +56,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="per-pixel error estimate (default: %(default)s)")
     exp.add_argument("--seed", type=int, default=0, help="render seed (default: %(default)s)")
     exp.add_argument("--out", default=None, help="output folder (default: results/<scene>)")
+
+
+def _add_comparison(sub: argparse._SubParsersAction) -> None:
+    """``compare`` and ``sweep``: the comparison's sweep, and any sweep config."""
     cmp = sub.add_parser("compare", help="uniform and adaptive rendering with every sampler: "
                                          "a sweep and its report (rows.json, compare.json, "
                                          "README.md, plots)")
@@ -63,6 +76,9 @@ def _parser() -> argparse.ArgumentParser:
     swp.add_argument("config", help="sweep config file (.toml or .json)")
     swp.add_argument("--out", required=True, help="output folder (store, images, report)")
     _sweep_options(swp)
+
+
+def _add_figures(sub: argparse._SubParsersAction) -> None:
     fig = sub.add_parser("figures", help="regenerate the paper's point-set figures")
     fig.add_argument("--out", default="results/figures", help="output folder")
     fig.add_argument("--quick", action="store_true", help="few trials (about 2 minutes)")
@@ -71,14 +87,23 @@ def _parser() -> argparse.ArgumentParser:
                           "come from OUT/figures.json")
     fig.add_argument("--budget", type=float, default=None, metavar="SECONDS",
                      help="Table 1: skip a cell predicted to take longer (default 60)")
+
+
+def _add_view(sub: argparse._SubParsersAction) -> None:
     view = sub.add_parser("view", help="write a result folder's viewer page (DIR/report.html: "
                                        "images, error and spp maps, curves, tables), open it")
     view.add_argument("folder", help="output folder of experiment, compare or sweep")
     view.add_argument("--no-open", action="store_true", help="write the page, open nothing")
+
+
+def _add_bench(sub: argparse._SubParsersAction) -> None:
     bench = sub.add_parser("bench", help="the speed benchmark of the elimination")
     bench.add_argument("--quick", action="store_true", help="small cases only (seconds)")
     bench.add_argument("--out", help="also write the Markdown table here")
     bench.add_argument("--json", help="also write the raw timings here")
+
+
+def _add_image(sub: argparse._SubParsersAction) -> None:
     img = sub.add_parser("image", help="render a scene file with the elimination sampler and "
                                         "adaptive integrator available (EXR + PNG preview)")
     img.add_argument("scene", help="Mitsuba scene file (.xml)")
@@ -107,7 +132,6 @@ def _parser() -> argparse.ArgumentParser:
                      help="with --adaptive: start no level after SEC seconds (default: none)")
     img.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE",
                      help="set a scene parameter, as mitsuba -D does (repeatable)")
-    return parser
 
 
 def _sweep_options(parser: argparse.ArgumentParser) -> None:
@@ -135,7 +159,7 @@ def _sweep(args: argparse.Namespace) -> None:
     write_page(args.out)
 
 
-def view_command(args: argparse.Namespace) -> int:
+def _view(args: argparse.Namespace) -> int:
     """``python -m render view``: write DIR/report.html, print its size, open it.
 
     The page holds everything it shows, so the browser opens the file itself: no server.
@@ -151,7 +175,7 @@ def view_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def image_command(args: argparse.Namespace) -> int:
+def _image(args: argparse.Namespace) -> int:
     """``python -m render image``: render, write, print samples, seconds and mean spp."""
     from .render_image import render_image
 
@@ -184,9 +208,9 @@ def main(argv: list[str] | None = None) -> int:
             bench.run(quick=args.quick, out=args.out, json_out=args.json)
             return 0
         if args.command == "image":
-            return image_command(args)
+            return _image(args)
         if args.command == "view":
-            return view_command(args)
+            return _view(args)
         import mitsuba as mi
 
         mi.set_variant("llvm_ad_rgb")

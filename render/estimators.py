@@ -34,6 +34,8 @@ import mitsuba as mi
 
 from sampler import checks
 
+__all__ = ["EPSILON", "ESTIMATORS", "check_estimator", "relative_error"]
+
 #: Offset of the relative-error denominator ``sqrt(mean^2 + EPSILON^2)`` (as relMSE's 1e-2).
 EPSILON = 0.1
 

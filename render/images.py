@@ -20,6 +20,9 @@ matplotlib.use("Agg")  # files only, never a window
 from matplotlib import colormaps  # noqa: E402  (after choosing the backend)
 from matplotlib import image as mpl_image  # noqa: E402
 
+__all__ = ["LUMINANCE", "heat_map", "luminance", "read_exr", "read_exr_channel", "to_srgb",
+           "to_srgb8", "write_exr", "write_png", "write_text"]
+
 #: Rec. 709 luminance weights of linear RGB (as ``mi.luminance``).
 LUMINANCE = np.array([0.212671, 0.715160, 0.072169])
 

@@ -8,6 +8,8 @@ interrupt. Code that records a failed job and goes on, or that maps errors to ex
 
 from __future__ import annotations
 
+__all__ = ["interrupted"]
+
 
 def interrupted(exc: BaseException | None) -> bool:
     """Whether ``exc`` is a KeyboardInterrupt or was raised because of one (one is in its

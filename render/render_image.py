@@ -24,6 +24,8 @@ from sampler import checks
 
 from .plan import DEFAULT_THRESHOLD
 
+__all__ = ["DEFAULT_VARIANT", "Rendered", "load", "parse_defines", "preview", "render_image"]
+
 #: Variant used when none is given.
 DEFAULT_VARIANT = "llvm_ad_rgb"
 

@@ -13,3 +13,6 @@
   a method in :mod:`.styles`, what made a result in :mod:`.provenance`, and the result viewer
   page of any output folder in :mod:`.viewer`.
 """
+
+#: The package itself defines nothing: its modules are the interface.
+__all__: list[str] = []

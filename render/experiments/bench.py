@@ -21,6 +21,9 @@ import numpy as np
 from sampler import eliminate, r_max
 from sampler.files import atomic_path
 
+__all__ = ["BENCH_CASES", "QUICK_CASES", "WARM_M", "bench_case", "bench_table", "bench_yardstick",
+           "run"]
+
 
 #: name: (description, dims, n, M, sets, tiling, progressive, repeats, target s, target
 #: peak RSS MB). Targets hold on a quiet machine; the table also gives each time as a multiple
@@ -151,12 +154,3 @@ def bench_table(cases, results) -> str:
                      + f" | {'-' if target is None else f'{target:g}'} | "
                      + (rss if target_rss is None else f"{rss}, target {target_rss}") + " |")
     return "\n".join(lines)
-
-
-# -------------------------------------------------------------------------------- figures
-
-
-def cmd_figures(args) -> None:
-    from . import figures
-
-    figures.run(args.out, quick=args.quick)

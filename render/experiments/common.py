@@ -28,6 +28,10 @@ from tqdm import tqdm
 from .. import images
 from . import metrics, scenes
 
+__all__ = ["REFERENCE_CHUNK", "REFERENCE_SEED", "SAMPLERS", "SPP_CHANNEL", "Run", "markdown_table",
+           "prepare_output", "reference", "reference_path", "sampler_plugin", "save_figure",
+           "score", "unavailable_samplers"]
+
 #: Reference samples per pixel rendered in one ``mi.render`` call (bounds the wavefront).
 REFERENCE_CHUNK = 256
 #: Seed of the reference's first chunk; chunk ``i`` uses ``REFERENCE_SEED + i``, far from the

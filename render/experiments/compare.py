@@ -36,6 +36,8 @@ from . import equal_error, equal_error_report, styles, sweep, verdicts
 from .common import markdown_table, save_figure
 from .viewer import write_page
 
+__all__ = ["CONFIG", "POINT_KEY", "QUICK_CONFIG", "READING", "compare", "means", "report"]
+
 #: The shipped sweeps of ``python -m render compare`` and of ``--quick``.
 CONFIG = Path(__file__).with_name("compare.toml")
 QUICK_CONFIG = Path(__file__).with_name("compare-quick.toml")

@@ -35,6 +35,10 @@ import numpy as np
 
 from . import verdicts
 
+__all__ = ["ADAPTIVE_RIVALS", "AXES", "BUDGET", "KINDS", "METRICS", "OURS", "PAPER_BASELINE",
+           "ROW_KEYS", "TARGET_SPPS", "TOLERANCE", "Curve", "Point", "Reach", "best_of",
+           "best_uniform", "cost_at", "curves", "headline", "reach", "speedups"]
+
 #: Keys every row has (more may be present).
 ROW_KEYS = ("scene", "res", "kind", "sampler", "method", "spp", "threshold", "seed", "samples",
             "seconds", "relmse", "flip", "missed", "reference_spp")

@@ -42,6 +42,10 @@ from .common import (REFERENCE_CHUNK, SPP_CHANNEL, Run, markdown_table, prepare_
 from .experiment_runs import ADAPTIVE_RUNS, ALLOCATED_RUNS, UNIFORM_SAMPLER
 from .viewer import write_page
 
+__all__ = ["ERROR_MAP_RANGE", "REFERENCE_SPP", "RUN_FIELDS", "RUN_NAMES", "WARM_REPEATS",
+           "comparison_figure", "experiment", "readme", "scores", "table", "timed_runs",
+           "write_run_images"]
+
 #: Samples per pixel of the reference (at least 4096).
 REFERENCE_SPP = 4096
 #: Warm rounds (over all timed renders) after their cold runs.

@@ -26,6 +26,11 @@ from sampler.files import atomic_path
 
 from .figure_notes import notes
 
+__all__ = ["TABLE1_BUDGET_S", "TABLE1_REPEATS", "TABLE1_REPEAT_BELOW_S", "TRIALS", "density_image",
+           "density_weight", "fig10_progressive", "fig12_importance", "fig13_magenta",
+           "fig3_dart_throwing", "fig5_radial_spectra", "fig6_rho_2d", "fig7_rho_dimensions",
+           "magenta_weight", "run", "table1_timing"]
+
 #: Table 1's default time budget: a cell predicted (from the previous N) to take longer is
 #: skipped.
 TABLE1_BUDGET_S = 60.0

@@ -18,6 +18,8 @@ import numpy as np
 from ..estimators import EPSILON
 from ..images import luminance, to_srgb, to_srgb8
 
+__all__ = ["RELMSE_EPSILON", "flip", "flip_map", "missed", "relative_error", "relmse"]
+
 #: Offset of relMSE's denominator (as in Rousselle et al. 2011 and most later work).
 RELMSE_EPSILON = EPSILON**2
 

@@ -14,6 +14,9 @@ from pathlib import Path
 
 import mitsuba as mi
 
+__all__ = ["DEFAULT_SCENE", "available", "fingerprint", "load", "scene_file", "with_rfilter",
+           "with_sampler"]
+
 #: The scene ``python -m render`` uses.
 DEFAULT_SCENE = "dof"
 

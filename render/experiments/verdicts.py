@@ -22,6 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = ["ERROR_TOLERANCE", "TIME_TOLERANCE", "WORDS", "Verdict", "agrees", "claim", "compare",
+           "compare_costs", "error_against_evenness", "tie_band", "tie_rule", "word"]
+
 #: Relative tolerance of error verdicts (relMSE, FLIP): two seeds leave differences of a few
 #: percent between equal samplers, so smaller ratios are called ties.
 ERROR_TOLERANCE = 0.05
