@@ -27,7 +27,7 @@ __all__ = ["BENCH_CASES", "QUICK_CASES", "WARM_M", "bench_case", "bench_table", 
 
 #: name: (description, dims, n, M, sets, tiling, progressive, repeats, target s, target
 #: peak RSS MB). Targets hold on a quiet machine; the table also gives each time as a multiple
-#: of the yardstick measured in the same run, which is what compares across machines and load.
+#: of the yardstick timed in the same run, which is what compares across machines and load.
 BENCH_CASES = {
     "2d-100k": ("2D tiled, N = 100K from 300K (target 0.7x yardstick)", 2, 100_000, 300_000, 0,
                 True, False, 5, 0.14, None),
@@ -103,7 +103,8 @@ def _run_subprocess(code: str) -> dict:
 
 
 def run(*, quick: bool = False, out: str | None = None, json_out: str | None = None) -> str:
-    """Run every case (``quick``: small ones), each in a fresh process; print and return the table."""
+    """Run every case (``quick``: small ones), each in a fresh process; print and return the
+    table."""
     from tqdm import tqdm
 
     cases = QUICK_CASES if quick else BENCH_CASES
@@ -117,8 +118,9 @@ def run(*, quick: bool = False, out: str | None = None, json_out: str | None = N
         for name, (_, dims, n, m, sets, tiling, progressive, repeats, *_rest) in cases.items():
             bar.set_postfix_str(name)
             results[name] = _run_subprocess(
-                "import json; from render.experiments.bench import bench_case; print(json.dumps(bench_case("
-                f"{dims}, {n}, {m}, {sets}, {tiling}, {progressive}, {repeats})))")
+                "import json; from render.experiments.bench import bench_case; "
+                f"print(json.dumps(bench_case({dims}, {n}, {m}, {sets}, {tiling}, "
+                f"{progressive}, {repeats})))")
             bar.update()
     table = bench_table(cases, results)
     print(table)
@@ -138,10 +140,10 @@ def bench_table(cases, results) -> str:
     lines = [
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
         f"{numba.get_num_threads()} numba threads. Yardstick, scipy cKDTree build + "
-        f"query_pairs(2 r_max) on 300K 2D points: {results['yardstick']['best']:.3f} s "
-        "(0.27 s measured on this machine kind when it was quiet).",
+        f"query_pairs(2 r_max) on 300K 2D points: {results['yardstick']['best']:.3f} s.",
         "",
-        "| case | best of runs (s) | x yardstick | runs (s; the 5 fastest) | target (s) | peak RSS (MB) |",
+        "| case | best of runs (s) | x yardstick | runs (s; the 5 fastest) | target (s) "
+        "| peak RSS (MB) |",
         "|---|---|---|---|---|---|",
     ]
     yardstick = results["yardstick"]["best"]

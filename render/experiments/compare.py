@@ -43,7 +43,7 @@ CONFIG = Path(__file__).with_name("compare.toml")
 QUICK_CONFIG = Path(__file__).with_name("compare-quick.toml")
 
 
-#: The key of a measured point per kind: the spp, the threshold or the budget.
+#: The key of a point of a curve per kind: the spp, the threshold or the budget.
 POINT_KEY = {"uniform": "spp", "adaptive": "threshold", "budget": "budget"}
 
 
@@ -100,7 +100,7 @@ def _plot(path: Path, methods: dict, scene: str, res: int) -> None:
 
 
 def _verdict(per_scene: dict, pixels: dict) -> list[str]:
-    """Where elimination wins, ties or loses, per scene, from the measured numbers."""
+    """Where elimination wins, ties or loses, per scene, from the numbers."""
     lines = []
     for scene, methods in per_scene.items():
         uniform = {m: p for m, p in methods.items() if p["kind"] == "uniform"}

@@ -4,10 +4,10 @@ Pure functions over the result rows of a sweep (one dict per rendered job, with 
 :data:`ROW_KEYS`; see ``docs/comparison.md``), so the analysis is tested without rendering:
 
 - :func:`curves`: per scene and method, the mean over seeds of samples, seconds, relMSE and
-  FLIP at each measured point (uniform: each spp; adaptive: each threshold; budget: each
+  FLIP at each point (uniform: each spp; adaptive: each threshold; budget: each
   budget), sorted by cost;
 - :func:`cost_at`: the samples (or seconds) a curve needs to reach a target error, by
-  log-log interpolation between the two measured points around the first crossing,
+  log-log interpolation between the two points around the first crossing,
   ``log c = log c0 + (log t - log e0) (log c1 - log c0) / (log e1 - log e0)``, exact for a
   power law ``e = a c^-k``; None when the curve never gets there (never extrapolated);
 - :func:`speedups`: per scene and metric, the costs at the targets (the error of the best
@@ -60,7 +60,7 @@ TOLERANCE = {"samples": verdicts.ERROR_TOLERANCE, "seconds": verdicts.TIME_TOLER
 
 @dataclass(frozen=True)
 class Point:
-    """One measured point of a curve, averaged over ``seeds`` seeds."""
+    """One point of a curve, averaged over ``seeds`` seeds."""
 
     spp: int
     threshold: float | None
@@ -74,7 +74,7 @@ class Point:
 
 @dataclass(frozen=True)
 class Curve:
-    """The measured points of one method on one scene, sorted by samples (then seconds)."""
+    """The points of one method on one scene, sorted by samples (then seconds)."""
 
     scene: str
     method: str
@@ -84,7 +84,7 @@ class Curve:
 
 @dataclass(frozen=True)
 class Reach:
-    """Where a curve reaches a target: ``status`` "reached" (interpolated or measured),
+    """Where a curve reaches a target: ``status`` "reached" (interpolated, or at a point),
     "at most" (the cheapest point is already below the target: ``cost`` is an upper bound)
     or "not reached" (``cost`` None; ``closest``: the curve's lowest error / the target)."""
 
@@ -117,7 +117,7 @@ def curves(rows: list[dict]) -> dict[str, dict[str, Curve]]:
     point (a row without ``budget`` has none).
 
     Raises ValueError for a row without a required key or with an impossible value, for two
-    rows of the same point and seed, and for a scene measured at two resolutions.
+    rows of the same point and seed, and for a scene rendered at two resolutions.
     """
     groups: dict[tuple, list[dict]] = defaultdict(list)
     resolutions: dict[str, set] = defaultdict(set)
@@ -180,8 +180,8 @@ def cost_at(curve: Curve, target: float, axis: str = "samples",
             metric: str = "relmse") -> float | None:
     """Samples or seconds ``curve`` needs to reach error ``target``; None if never reached.
 
-    Where the cheapest measured point is already below the target this is that point's cost
-    (an upper bound: nothing is extrapolated below the measured range).
+    Where the cheapest point is already below the target this is that point's cost
+    (an upper bound: nothing is extrapolated below the curve's cheapest point).
     """
     return reach(curve, target, axis=axis, metric=metric).cost
 

@@ -42,9 +42,9 @@ from .common import (REFERENCE_CHUNK, SPP_CHANNEL, Run, markdown_table, prepare_
 from .experiment_runs import ADAPTIVE_RUNS, ALLOCATED_RUNS, UNIFORM_SAMPLER
 from .viewer import write_page
 
-__all__ = ["ERROR_MAP_RANGE", "REFERENCE_SPP", "RUN_FIELDS", "RUN_NAMES", "WARM_REPEATS",
-           "comparison_figure", "experiment", "readme", "scores", "table", "timed_runs",
-           "write_run_images"]
+__all__ = ["ERROR_MAP_FLOOR", "ERROR_MAP_RANGE", "REFERENCE_SPP", "RUN_FIELDS", "RUN_NAMES",
+           "WARM_REPEATS", "comparison_figure", "error_map_top", "experiment", "readme",
+           "scores", "table", "timed_runs", "write_run_images"]
 
 #: Samples per pixel of the reference (at least 4096).
 REFERENCE_SPP = 4096
@@ -52,22 +52,26 @@ REFERENCE_SPP = 4096
 WARM_REPEATS = 7
 
 RUN_NAMES = ("reference", "uniform", *ADAPTIVE_RUNS, *ALLOCATED_RUNS)
-#: Fields of every run in ``summary.json``: the issue's, plus ``flip_8bit`` (FLIP on the
-#: 8-bit PNG previews, for comparison with ``flip``, taken before rounding), and for the
-#: budget and target rules their estimated relMSE and predicted gain.
+#: Fields of every run in ``summary.json``: samples, warm and cold seconds, relMSE, FLIP and
+#: missed pixels, ``flip_8bit`` (FLIP on the 8-bit PNG previews, for comparison with ``flip``,
+#: taken before rounding), and for the budget and target rules their estimated relMSE and
+#: predicted gain.
 RUN_FIELDS = ("samples", "seconds", "seconds_cold", "relmse", "flip", "missed", "flip_8bit",
               "estimated_relmse", "predicted_gain")
 #: Error heat maps span [0, ERROR_MAP_RANGE * threshold]: bright means far above the threshold.
 ERROR_MAP_RANGE = 4.0
+#: The threshold the error maps are scaled to where the run's is lower (a threshold of 0 would
+#: leave them no range).
+ERROR_MAP_FLOOR = 1e-3
 
 
 def timed_runs(renders: dict[str, Callable[[Callable | None], tuple]]) -> dict[str, Run]:
     """Run every render once cold (with its progress bar), then time them warm.
 
     ``renders[name](progress)`` renders and returns ``(image, spp)`` or ``(image, spp,
-    prediction)``; ``progress`` is a per-level callback or None. The warm runs are interleaved, ``WARM_REPEATS`` rounds over
-    all renders, and each keeps its fastest: on a shared machine a slow spell then hits
-    every configuration alike instead of one of them.
+    prediction)``; ``progress`` is a per-level callback or None. The warm runs are
+    interleaved, ``WARM_REPEATS`` rounds over all renders, and each keeps its fastest: on a
+    shared machine a slow spell then hits every configuration alike instead of one of them.
     """
     cold: dict[str, tuple] = {}
     for name, render_fn in renders.items():
@@ -98,6 +102,11 @@ def scores(run: Run, ref: np.ndarray, *, max_spp: int, threshold: float | None) 
     }
 
 
+def error_map_top(threshold: float) -> float:
+    """The relative error at the top of the error maps' scale for ``threshold``."""
+    return ERROR_MAP_RANGE * max(threshold, ERROR_MAP_FLOOR)
+
+
 def write_run_images(out: Path, name: str, run: Run, ref: np.ndarray, *, max_spp: int,
                      threshold: float) -> None:
     """EXR (an adaptive run's with its samples per pixel as channel ``spp``), sRGB preview,
@@ -112,7 +121,7 @@ def write_run_images(out: Path, name: str, run: Run, ref: np.ndarray, *, max_spp
                      images.heat_map(run.spp, vmin=1, vmax=max_spp, cmap="viridis", log2=True))
     images.write_png(out / f"{name}_error.png",
                      images.heat_map(metrics.relative_error(run.image, ref), vmin=0.0,
-                                     vmax=ERROR_MAP_RANGE * max(threshold, 1e-3), cmap="magma"))
+                                     vmax=error_map_top(threshold), cmap="magma"))
 
 
 
@@ -125,7 +134,7 @@ def comparison_figure(path: Path, runs: dict[str, Run], ref: np.ndarray, *, max_
     names = [n for n in (*ADAPTIVE_RUNS, *ALLOCATED_RUNS) if n in runs]
     fig, axes = plt.subplots(2, len(names), figsize=(3.2 * len(names) + 1.2, 6.6),
                              squeeze=False, layout="constrained")
-    vmax = ERROR_MAP_RANGE * max(threshold, 1e-3)
+    vmax = error_map_top(threshold)
     for j, name in enumerate(names):
         run = runs[name]
         spp_img = axes[0, j].imshow(run.spp, cmap="viridis", norm=LogNorm(1, max_spp))

@@ -26,10 +26,10 @@ from sampler.files import atomic_path
 
 from .figure_notes import notes
 
-__all__ = ["TABLE1_BUDGET_S", "TABLE1_REPEATS", "TABLE1_REPEAT_BELOW_S", "TRIALS", "density_image",
-           "density_weight", "fig10_progressive", "fig12_importance", "fig13_magenta",
-           "fig3_dart_throwing", "fig5_radial_spectra", "fig6_rho_2d", "fig7_rho_dimensions",
-           "magenta_weight", "run", "table1_timing"]
+__all__ = ["TABLE1_BUDGET_S", "TABLE1_GROWTH", "TABLE1_REPEATS", "TABLE1_REPEAT_BELOW_S",
+           "TRIALS", "density_image", "density_weight", "fig10_progressive", "fig12_importance",
+           "fig13_magenta", "fig3_dart_throwing", "fig5_radial_spectra", "fig6_rho_2d",
+           "fig7_rho_dimensions", "magenta_weight", "run", "table1_timing"]
 
 #: Table 1's default time budget: a cell predicted (from the previous N) to take longer is
 #: skipped.
@@ -39,6 +39,9 @@ TABLE1_BUDGET_S = 60.0
 #: shared machine) does not stand for the code's speed.
 TABLE1_REPEAT_BELOW_S = 1.0
 TABLE1_REPEATS = 3
+#: Table 1: a cell's time predicted from the previous one's, of ten times fewer samples: ten
+#: times the work, and 30% more for the log N of the neighbour search.
+TABLE1_GROWTH = 10 * 1.3
 #: Trials per figure: (default, --quick).
 TRIALS = {
     "fig3": (50, 4), "fig5": (20, 2), "fig6": (200, 10), "fig7": (100, 5), "fig12": (1, 1),
@@ -349,19 +352,7 @@ def table1_timing(rng: np.random.Generator, quick: bool, out: Path,
     """
     sizes = (1_000, 10_000, 100_000) if quick else (1_000, 10_000, 100_000, 1_000_000)
     dims = (2, 3) if quick else (2, 3, 4, 5, 6, 7, 8)
-    seconds: dict[int, dict[int, float | None]] = {}
-    for dim in dims:
-        # Warm-up: small sets run one compiled call, a set of more than 16384 samples the
-        # per-stage path; neither timed cell should load or compile kernels.
-        eliminate(rng.random((300, dim)), 100)
-        eliminate(rng.random((18_000, dim)), 6_000)
-        seconds[dim] = {}
-        previous = None
-        for n in sizes:
-            if previous is not None and previous * 10 * 1.3 > budget_s:
-                seconds[dim][n] = None
-                continue
-            previous = seconds[dim][n] = _timed_cell(rng, n, dim)
+    seconds = _table1_seconds(rng, sizes, dims, budget_s)
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.2))
     exponents = {}
@@ -382,6 +373,26 @@ def table1_timing(rng: np.random.Generator, quick: bool, out: Path,
              for dim, row in seconds.items()}
     return {"seconds": seconds, "samples_per_second": table, "exponents": exponents,
             "budget_s": budget_s, "png": _save(fig, out / "fig14_timing.png")}
+
+
+def _table1_seconds(rng: np.random.Generator, sizes: Sequence[int], dims: Sequence[int],
+                    budget_s: float) -> dict[int, dict[int, float | None]]:
+    """Seconds of each cell ``[dim][n]``; None for a cell whose predicted time, the previous
+    N's times :data:`TABLE1_GROWTH`, exceeds ``budget_s`` (and every cell after it)."""
+    seconds: dict[int, dict[int, float | None]] = {}
+    for dim in dims:
+        # Warm-up: small sets run one compiled call, a set of more than 16384 samples the
+        # per-stage path; neither timed cell should load or compile kernels.
+        eliminate(rng.random((300, dim)), 100)
+        eliminate(rng.random((18_000, dim)), 6_000)
+        seconds[dim] = {}
+        previous = None
+        for n in sizes:
+            if previous is not None and previous * TABLE1_GROWTH > budget_s:
+                seconds[dim][n] = None
+                continue
+            previous = seconds[dim][n] = _timed_cell(rng, n, dim)
+    return seconds
 
 
 def _timed_cell(rng: np.random.Generator, n: int, dim: int) -> float:

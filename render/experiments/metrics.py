@@ -57,6 +57,7 @@ def relative_error(image: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 def missed(image: np.ndarray, reference: np.ndarray, spp: np.ndarray, *, max_spp: int,
            threshold: float) -> float:
-    """Fraction of all pixels that stopped early although their true error exceeds ``threshold``."""
+    """Fraction of all pixels that stopped early although their true error exceeds
+    ``threshold``."""
     wrong = (spp < max_spp) & (relative_error(image, reference) > threshold)
     return float(np.mean(wrong))

@@ -1,4 +1,4 @@
-"""Verdict sentences computed from measured numbers, each stating the numbers and its tolerance.
+"""Verdict sentences computed from the numbers, each stating the numbers and its tolerance.
 
 Every generated README says who wins, ties or loses (or whether a number agrees with the
 paper) through these functions, never in fixed text, so the sentence flips when the numbers do.
@@ -9,7 +9,7 @@ paper) through these functions, never in fixed text, so the sentence flips when 
   wins (or the higher one with ``lower_is_better=False``).
 - :func:`compare_costs`: the same for costs that may be *not reached* (``None``): a method
   that reaches a target wins against one that does not; when neither does, it is undecided.
-- :func:`agrees`: a measured value against a published one, ``|value - expected| <= tolerance``
+- :func:`agrees`: a value of ours against a published one, ``|value - expected| <= tolerance``
   (absolute, in the value's units), and :func:`claim`: a published observation with the
   criterion that checks it, for what used to be fixed "as in the paper" statements.
 """
@@ -126,7 +126,7 @@ def compare_costs(cost: float | None, baseline: float | None, *, tolerance: floa
 
 def agrees(value: float, expected: float, *, tolerance: float, what: str,
            source: str = "the paper", fmt: str = ".3g") -> str:
-    """Whether a measured ``value`` agrees with a published ``expected`` one, in a sentence.
+    """Whether ``value`` agrees with a published ``expected`` one, in a sentence.
 
     Agreement means ``|value - expected| <= tolerance`` (absolute, in the value's units), e.g.
     "rho at M/N = 4 is 0.679, 0.001 above the paper's 0.678: it agrees (tolerance 0.01)."
