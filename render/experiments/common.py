@@ -3,8 +3,9 @@ and Markdown tables.
 
 - :func:`reference`: Mitsuba's ``independent`` sampler at ``spp`` samples per pixel, rendered
   in chunks of :data:`REFERENCE_CHUNK` and cached on disk under a name made of the scene's
-  content hash, the resolution and the spp, so each (scene, resolution, spp) is rendered once
-  and then read by every run, job and worker that shares the cache folder;
+  content hash, the resolution and the spp (the seed and chunk size in its metadata), so each
+  (scene, resolution, spp) is rendered once and then read by every run, job and worker that
+  shares the cache folder;
 - :data:`SAMPLERS`: registry name -> Mitsuba plugin dict, one dict for every experiment
   (:func:`sampler_plugin` looks a name up);
 - :func:`score`: relMSE, FLIP and missed pixels of one image (:mod:`.metrics` holds the math);
@@ -117,15 +118,20 @@ def reference(xml: str, name: str, *, res: int, spp: int, cache: Path,
     """The independent-sampler reference, from ``cache`` when it holds this exact one.
 
     ``spp`` is rounded up to whole chunks of :data:`REFERENCE_CHUNK`; the image is the mean of
-    the chunks (each an independent ``mi.render`` with its own seed).
+    the chunks (each an independent ``mi.render`` with its own seed, from
+    :data:`REFERENCE_SEED` on). The cache's metadata records the seed and the chunk size: a
+    cached reference made with others is rendered again.
     """
     exr = reference_path(xml, name, res=res, spp=spp, cache=cache)
     meta = exr.with_suffix(".json")
+    tags = {"seed": REFERENCE_SEED, "chunk": REFERENCE_CHUNK}
     if exr.is_file() and meta.is_file():
         try:
-            seconds = json.loads(meta.read_text())["seconds"]
+            stored = json.loads(meta.read_text())
+            seconds = stored["seconds"]
             image = images.read_exr(exr)
-            if image.ndim == 3 and image.shape[2] == 3 and np.isfinite(image).all():
+            if (all(stored.get(k) == v for k, v in tags.items()) and image.ndim == 3
+                    and image.shape[2] == 3 and np.isfinite(image).all()):
                 if progress:
                     print(f"reference: cached {exr}")
                 return Run(image, np.full(image.shape[:2], spp), seconds, seconds)
@@ -143,7 +149,7 @@ def reference(xml: str, name: str, *, res: int, spp: int, cache: Path,
     image = (total / chunks).astype(np.float32)
     # The image before its metadata: a reader that finds the JSON also finds a complete EXR.
     images.write_exr(exr, image)
-    images.write_text(meta, json.dumps({"seconds": seconds}))
+    images.write_text(meta, json.dumps({"seconds": seconds, **tags}))
     return Run(image, np.full(image.shape[:2], chunks * REFERENCE_CHUNK), seconds, seconds)
 
 

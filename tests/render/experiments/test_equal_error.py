@@ -386,3 +386,36 @@ def test_best_uniform_counts_only_samplers_that_took_the_spp():
                for r in uniform("uniform-orthogonal", 1.0)]
     rows = uniform("uniform-a", 1.0) + rounded
     assert ee.best_uniform(ee.curves(rows)["s"], 64) == ("uniform-a", 1.0 / (64 * PIXELS))
+
+
+def test_best_uniform_counts_float_noise_as_the_same_samples():
+    """Sample counts within 1e-9 relative of the fewest (seed means of float sums) took the
+    spp; one that took 1e-4 more did not, however low its error."""
+    noisy = [{**r, "samples": r["samples"] * (1 + 1e-10), "relmse": r["relmse"] / 2}
+             for r in uniform("uniform-b", 1.0)]
+    more = [{**r, "samples": r["samples"] * (1 + 1e-4), "relmse": r["relmse"] / 4}
+            for r in uniform("uniform-c", 1.0)]
+    rows = uniform("uniform-a", 1.0) + noisy + more
+    method, error = ee.best_uniform(ee.curves(rows)["s"], 64)
+    assert method == "uniform-b" and error == pytest.approx(0.5 / (64 * PIXELS))
+
+
+@pytest.mark.parametrize("samples_ratio, seconds_ratio, words", [
+    (1.049, 1.099, ("ties", "ties")),
+    (1.051, 1.101, ("loses", "loses")),
+    (1.051, 1.099, ("loses", "ties")),
+])
+def test_ties_are_five_percent_in_samples_and_ten_in_seconds(samples_ratio, seconds_ratio,
+                                                             words):
+    """Adaptive elimination needs ``samples_ratio`` times uniform elimination's samples at the
+    64-spp target (error a / samples with a = samples_ratio against a = 1) and, at its cost per
+    sample, ``seconds_ratio`` times its seconds: a tie within 1/1.05 to 1.05 in samples and
+    1/1.10 to 1.10 in seconds."""
+    rows = uniform("uniform-elimination", 1.0) + [
+        row("adaptive-elimination", s, a=samples_ratio,
+            per_sample=1e-6 * seconds_ratio / samples_ratio) for s in THRESHOLD_LEVELS]
+    (t64, _) = ee.speedups(ee.curves(rows)["s"])
+    verdict = t64["ratios"]["adaptive-elimination"]["uniform-elimination"]
+    assert verdict["samples"].ratio == pytest.approx(samples_ratio)
+    assert verdict["seconds"].ratio == pytest.approx(seconds_ratio)
+    assert (verdict["samples"].word, verdict["seconds"].word) == words

@@ -6,6 +6,7 @@ import sys
 
 import render  # noqa: F401, I001  first: it points Dr.Jit at a working libLLVM
 import mitsuba as mi
+import numpy as np
 import pytest
 
 from render import cli, images
@@ -160,3 +161,33 @@ def test_interrupted_write_leaves_no_file(tmp_path, error):
             tmp.write_bytes(b"half")
             raise error()
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("threshold, errors, scale", [
+    (0.05, [0.0, 0.06, 0.14, 0.3], [0.0, 0.3, 0.7, 1.0]),  # the scale's top: 4 x 0.05 = 0.2
+    (0.0, [0.0, 0.0012, 0.0028, 0.1], [0.0, 0.3, 0.7, 1.0]),  # 4 x the floor 1e-3 = 0.004
+])
+def test_error_maps_span_four_times_the_threshold(tmp_path, threshold, errors, scale):
+    """The error map's colours by hand: pixels of true relative errors ``errors`` against a
+    grey reference of 0.075 (whose denominator sqrt(0.075^2 + 0.1^2) is 0.125) sit at
+    ``scale`` of the magma map, from 0 to 4 x the threshold (a threshold below 1e-3 counts as
+    1e-3); the spp map is log2 from 1 to max_spp (4 of 64 spp: 2/6 of viridis)."""
+    from matplotlib import colormaps
+    from matplotlib import image as mpl_image
+
+    from render.experiments.common import Run
+
+    ref = np.full((1, 4, 3), 0.075, dtype=np.float32)
+    image = np.repeat((0.075 + 0.125 * np.array(errors))[None, :, None], 3, axis=2)
+    run = Run(image.astype(np.float32), np.array([[4, 4, 64, 64]]), 1.0, 1.0)
+    exp.write_run_images(tmp_path, "adaptive_ordered", run, ref, max_spp=64,
+                         threshold=threshold)
+
+    def colours(name):
+        return np.round(mpl_image.imread(tmp_path / name)[0, :, :3] * 255).astype(int)
+
+    magma = np.round(colormaps["magma"](np.array(scale))[:, :3] * 255).astype(int)
+    assert (colours("adaptive_ordered_error.png") == magma).all()
+    viridis = np.round(colormaps["viridis"](np.array([2 / 6, 2 / 6, 1.0, 1.0]))[:, :3] * 255)
+    assert (colours("adaptive_ordered_spp.png") == viridis.astype(int)).all()
+    assert exp.error_map_top(threshold) == pytest.approx(4 * max(threshold, 1e-3))

@@ -84,6 +84,8 @@ class _Clock:
     ([0.0, 0.5, 1.0, 1.2, 2.0, 2.3], 0.2, 3),  # short: the best of three calls
     ([0.0, 1.5], 1.5, 1),                        # long: one call, no repeats
     ([0.0, 0.5, 1.0, 2.5, 3.0, 4.5], 0.5, 3),    # the first call decides, a slow repeat not
+    ([0.0, 1.0], 1.0, 1),                        # 1 s is long: no repeats
+    ([0.0, 0.99, 1.0, 2.0, 2.0, 3.0], 0.99, 3),  # just under 1 s: repeated
 ])
 def test_table1_cells_take_the_best_of_short_calls(monkeypatch, readings, best, calls):
     inputs = []
@@ -98,3 +100,27 @@ def test_table1_cells_take_the_best_of_short_calls(monkeypatch, readings, best, 
 
 def test_table1_rates_keep_two_digits_below_ten_thousand():
     assert [figure_notes._thousands(r) for r in (450, 5_900, 28_000)] == ["0.45K", "5.9K", "28K"]
+
+
+@pytest.mark.parametrize("budget, timed", [(13.01, {1_000: 1.0, 10_000: 2.0}),
+                                           (12.99, {1_000: 1.0})])
+def test_table1_skips_a_cell_predicted_over_the_budget(monkeypatch, budget, timed):
+    """A cell's time is predicted as 13 times the previous N's (ten times the samples, 30%
+    more for log N): after a 1 s cell a budget of 13.01 s times the next one (2 s, so the
+    cell after it, predicted at 26 s, is skipped), 12.99 s skips it and every larger one."""
+    cells = []
+    monkeypatch.setattr(figures, "eliminate", lambda x, n: None)
+    monkeypatch.setattr(figures, "_timed_cell",
+                        lambda rng, n, dim: cells.append(n) or {1_000: 1.0, 10_000: 2.0}[n])
+    sizes = (1_000, 10_000, 100_000)
+    seconds = figures._table1_seconds(np.random.default_rng(0), sizes, (2,), budget)
+    assert cells == list(timed)
+    assert seconds == {2: {n: timed.get(n) for n in sizes}}
+
+
+def test_the_cli_states_table1_s_default_budget(capsys):
+    from render import cli
+
+    with pytest.raises(SystemExit):
+        cli.main(["figures", "--help"])
+    assert f"(default {figures.TABLE1_BUDGET_S:g})" in " ".join(capsys.readouterr().out.split())
