@@ -44,6 +44,17 @@ WEIGHTS = "tests/render/experiments/test_figure_weights.py"
 THRESHOLD = "tests/render/test_threshold.py"
 VIEWER = "render/experiments/viewer/static"
 BROWSER = "tests/render/experiments/test_viewer_browser.py"
+ESTIMATORS = "tests/render/test_estimators.py"
+COMMON = "tests/render/experiments/test_common.py"
+REFERENCE = f"{COMMON}::test_reference_chunks_and_seeds"
+ERROR_MAPS = ("tests/render/experiments/test_experiment.py::"
+              "test_error_maps_span_four_times_the_threshold")
+EQUAL_ERROR = "tests/render/experiments/test_equal_error.py"
+TIES = f"{EQUAL_ERROR}::test_ties_are_five_percent_in_samples_and_ten_in_seconds"
+SWEEP = "tests/render/experiments/test_sweep.py"
+STORE = "render/experiments/sweep/store.py"
+FIGURES = "tests/render/experiments/test_figures.py"
+CRITERIA = "tests/render/experiments/test_figure_notes.py::test_each_criterion_sits_where_it_says"
 
 MUTANTS = [
     Mutant("M1", "no reversal of a progressive stage's eliminations", "sampler/rounds_numba.py",
@@ -173,6 +184,77 @@ MUTANTS = [
            "render/experiments/styles.py", "KIND_LOOKS[kinds[kind] % len(KIND_LOOKS)]",
            "KIND_LOOKS[kinds[kind] % 2]",
            ("tests/render/experiments/test_styles.py",)),
+    Mutant("M34", "error estimates' dark-pixel offset 0.3, not 0.1", "render/estimators.py",
+           "EPSILON = 0.1\n", "EPSILON = 0.3\n", (ESTIMATORS,)),
+    Mutant("M35", "variance estimate divides by N, not N - 1", "render/estimators.py",
+           "centred, 0.0) / (n_f - 1.0)", "centred, 0.0) / n_f",
+           (f"{ESTIMATORS}::test_estimates_by_hand",)),
+    Mutant("M36", "variance estimate without the clamp of a negative float32 sum",
+           "render/estimators.py", "var = dr.select(centred > 0.0, centred, 0.0) / (n_f - 1.0)",
+           "var = centred / (n_f - 1.0)",
+           (f"{ESTIMATORS}::test_a_pixel_whose_samples_agree_has_no_error",)),
+    Mutant("M37", "relMSE's offset 0.1, not 1e-2", "render/experiments/metrics.py",
+           "RELMSE_EPSILON = EPSILON**2", "RELMSE_EPSILON = EPSILON",
+           (f"{COMMON}::test_relmse_by_hand",)),
+    Mutant("M38", "true relative error with the offset unsquared",
+           "render/experiments/metrics.py", "np.sqrt(ref_y * ref_y + EPSILON**2)",
+           "np.sqrt(ref_y * ref_y + EPSILON)", (f"{COMMON}::test_true_relative_error_by_hand",)),
+    Mutant("M39", "missed pixels counted at max_spp too", "render/experiments/metrics.py",
+           "wrong = (spp < max_spp) & (relative_error(image, reference) > threshold)",
+           "wrong = relative_error(image, reference) > threshold",
+           (f"{COMMON}::test_missed_pixels_by_hand",)),
+    Mutant("M40", "reference chunks seeded from 0", "render/experiments/common.py",
+           "REFERENCE_SEED = 10_000", "REFERENCE_SEED = 0", (REFERENCE,)),
+    Mutant("M41", "reference chunks of 128 spp", "render/experiments/common.py",
+           "REFERENCE_CHUNK = 256", "REFERENCE_CHUNK = 128", (REFERENCE,)),
+    Mutant("M42", "cached reference served whatever seed and chunk size made it",
+           "render/experiments/common.py",
+           "if (all(stored.get(k) == v for k, v in tags.items()) and image.ndim == 3",
+           "if (image.ndim == 3", (REFERENCE,)),
+    Mutant("M43", "error maps span 2x the threshold", "render/experiments/experiment.py",
+           "ERROR_MAP_RANGE = 4.0", "ERROR_MAP_RANGE = 2.0", (ERROR_MAPS,)),
+    Mutant("M44", "error maps' threshold floor 1e-2", "render/experiments/experiment.py",
+           "ERROR_MAP_FLOOR = 1e-3", "ERROR_MAP_FLOOR = 1e-2", (ERROR_MAPS,)),
+    Mutant("M45", "error verdicts tie within 6%", "render/experiments/verdicts.py",
+           "ERROR_TOLERANCE = 0.05", "ERROR_TOLERANCE = 0.06", (TIES,)),
+    Mutant("M46", "time verdicts tie within 9%", "render/experiments/verdicts.py",
+           "TIME_TOLERANCE = 0.10", "TIME_TOLERANCE = 0.09", (TIES,)),
+    Mutant("M47", "best uniform sampler: 0.1% more samples count as the same",
+           "render/experiments/equal_error.py", "fewest * (1 + 1e-9)", "fewest * (1 + 1e-3)",
+           (f"{EQUAL_ERROR}::test_best_uniform_counts_float_noise_as_the_same_samples",)),
+    Mutant("M48", "same_results tolerates 1e-5", STORE,
+           "RESULT_RTOL = 1e-6", "RESULT_RTOL = 1e-5", (f"{SWEEP}::test_same_results",)),
+    Mutant("M49", "job keys of the fields in declaration order", STORE,
+           "config = json.dumps(dataclasses.asdict(job), sort_keys=True)",
+           "config = json.dumps(dataclasses.asdict(job))",
+           (f"{SWEEP}::test_job_keys_and_fingerprints_are_pinned",)),
+    Mutant("M50", "code fingerprint without the sweep package", STORE,
+           '"render/experiments/sweep/*.py", ', "",
+           (f"{SWEEP}::test_key_covers_configuration_and_code",)),
+    Mutant("M51", "a Ctrl-C while a scene loads is filed as the job's failure",
+           "render/experiments/sweep/driver.py", "if interrupted(exc) or sigint():",
+           "if interrupted(exc):",
+           (f"{SWEEP}::test_interrupt_inside_a_job_stops_the_inline_sweep",)),
+    Mutant("M52", "Table 1 predicts a cell at 10x the previous one",
+           "render/experiments/figures.py", "TABLE1_GROWTH = 10 * 1.3", "TABLE1_GROWTH = 10",
+           (f"{FIGURES}::test_table1_skips_a_cell_predicted_over_the_budget",)),
+    Mutant("M53", "Table 1 repeats only cells under half a second",
+           "render/experiments/figures.py", "TABLE1_REPEAT_BELOW_S = 1.0",
+           "TABLE1_REPEAT_BELOW_S = 0.5",
+           (f"{FIGURES}::test_table1_cells_take_the_best_of_short_calls",)),
+    Mutant("M54", "Table 1's default budget 30 s, the CLI still says 60",
+           "render/experiments/figures.py", "TABLE1_BUDGET_S = 60.0", "TABLE1_BUDGET_S = 30.0",
+           (f"{FIGURES}::test_the_cli_states_table1_s_default_budget",)),
+    *[Mutant(name, f"figure notes: {constant} {new}, not {old}",
+             "render/experiments/figure_notes.py", f"{constant} = {old}\n",
+             f"{constant} = {new}\n", (CRITERIA,))
+      for name, constant, old, new in (
+          ("M55", "RHO_TOLERANCE", "0.01", "0.02"), ("M56", "DROP_TOLERANCE", "1.0", "1.2"),
+          ("M57", "DART_TOLERANCE", "0.005", "0.003"),
+          ("M58", "MONOTONE_TOLERANCE", "0.005", "0.007"), ("M59", "POISSON_RHO", "0.5", "0.45"),
+          ("M60", "FLAT_GROWTH", "0.02", "0.018"), ("M61", "SPECTRUM_TOLERANCE", "0.05", "0.07"),
+          ("M62", "FOLLOWS_MAP", "0.9", "0.85"), ("M63", "NLOGN_EXPONENT", "1.3", "1.35"),
+          ("M64", "WHITE_TOLERANCE", "0.2", "0.3"), ("M65", "LOW_PILE", "2.0", "1.9"))],
 ]
 
 

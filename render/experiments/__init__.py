@@ -5,7 +5,8 @@
   in :mod:`.equal_error`, written as figures and tables by :mod:`.equal_error_report`;
 - :mod:`.sweep`: sweeps of render jobs, embedded or on a Dask cluster, with a resumable
   results store;
-- :mod:`.figures`: the paper's point-set figures;
+- :mod:`.figures`: the paper's point-set figures, and their README's checks against the
+  paper in :mod:`.figure_notes`;
 - :mod:`.bench`: the speed benchmark of the elimination;
 - what they share: the reference cache, sampler registry, scoring, figures and Markdown
   tables in :mod:`.common`, scenes by name in :mod:`.scenes`, the error metrics in
