@@ -22,8 +22,8 @@ else:  # the standard library's TOML reader arrived in 3.11; before it, its back
     except ImportError:
         tomllib = None
 
-__all__ = ["KINDS", "GPU_RESOURCES", "Job", "Sweep", "integer", "jobs", "load_config",
-           "parse_config"]
+__all__ = ["ADAPTIVE_KEYS", "BUDGET_KEYS", "CONFIG_KEYS", "GPU_RESOURCES", "KINDS", "REPORTS",
+           "UNIFORM_KEYS", "Job", "Sweep", "integer", "jobs", "load_config", "parse_config"]
 
 #: The kinds of job, in the order of the grid (:func:`jobs`).
 KINDS = ("uniform", "adaptive", "budget")
