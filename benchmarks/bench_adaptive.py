@@ -4,8 +4,8 @@ On the default scene (``dof``, thin lens, ``direct``) with ``<sampler type="elim
 64 spp, the default threshold, for each resolution and each filter:
 
 - ``uniform``: ``mi.render(scene, spp=64)`` with that filter (to numpy);
-- ``adaptive``: :func:`render.adaptive` at the default threshold;
-- ``adaptive_all``: :func:`render.adaptive` at threshold 0: the uniform samples through the
+- ``adaptive``: :func:`render.adaptive.adaptive` at the default threshold;
+- ``adaptive_all``: :func:`render.adaptive.adaptive` at threshold 0: the uniform samples through the
   adaptive loop (every level traced), which prices the loop and the splat at equal samples;
 - ``budget``: the budget rule (:mod:`render.allocation`) with the threshold run's mean spp:
   its time ratio against its samples ratio (both to ``uniform``) is the price of its rounds.

@@ -14,7 +14,8 @@ from the store without rendering):
    threshold);
 3. *Budget rule*: the budget rule per sampler over the config's budgets: samples, relMSE,
    the estimated relMSE and FLIP at each budget;
-4. the equal-error analysis of all of them (:mod:`.equal_error`), with computed verdicts.
+4. the equal-error analysis of all of them (:mod:`.equal_error`, written by
+   :mod:`.equal_error_report`), with computed verdicts.
 
 Writes ``rows.json`` (one row per job), ``compare.json`` (the seed means), one PNG plot per
 scene and ``README.md`` into the output folder, and :func:`compare` also the viewer page
@@ -31,16 +32,18 @@ import numpy as np
 
 from .. import images
 from ..plan import DEFAULT_THRESHOLD
-from . import equal_error, styles, sweep, verdicts
+from . import equal_error, equal_error_report, styles, sweep, verdicts
 from .common import markdown_table, save_figure
 from .viewer import write_page
+
+__all__ = ["CONFIG", "POINT_KEY", "QUICK_CONFIG", "READING", "compare", "means", "report"]
 
 #: The shipped sweeps of ``python -m render compare`` and of ``--quick``.
 CONFIG = Path(__file__).with_name("compare.toml")
 QUICK_CONFIG = Path(__file__).with_name("compare-quick.toml")
 
 
-#: The key of a measured point per kind: the spp, the threshold or the budget.
+#: The key of a point of a curve per kind: the spp, the threshold or the budget.
 POINT_KEY = {"uniform": "spp", "adaptive": "threshold", "budget": "budget"}
 
 
@@ -97,7 +100,7 @@ def _plot(path: Path, methods: dict, scene: str, res: int) -> None:
 
 
 def _verdict(per_scene: dict, pixels: dict) -> list[str]:
-    """Where elimination wins, ties or loses, per scene, from the measured numbers."""
+    """Where elimination wins, ties or loses, per scene, from the numbers."""
     lines = []
     for scene, methods in per_scene.items():
         uniform = {m: p for m, p in methods.items() if p["kind"] == "uniform"}
@@ -241,7 +244,7 @@ def report(rows: list[dict], out: Path) -> None:
                   f"{verdicts.tie_band(equal_error.TOLERANCE['samples'])}):", "",
                   *budget_lines, ""]
     lines += _verdict(per_scene, pixels) + ["", READING, ""]
-    lines += [equal_error.report(rows, out), ""]
+    lines += [equal_error_report.report(rows, out), ""]
     for scene, methods in per_scene.items():
         lines += _scene_section(scene, methods, pixels[scene])
     images.write_text(out / "README.md", "\n".join(lines) + "\n")

@@ -18,6 +18,8 @@ import numpy as np
 from ..estimators import EPSILON
 from ..images import luminance, to_srgb, to_srgb8
 
+__all__ = ["RELMSE_EPSILON", "flip", "flip_map", "missed", "relative_error", "relmse"]
+
 #: Offset of relMSE's denominator (as in Rousselle et al. 2011 and most later work).
 RELMSE_EPSILON = EPSILON**2
 
@@ -55,6 +57,7 @@ def relative_error(image: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 def missed(image: np.ndarray, reference: np.ndarray, spp: np.ndarray, *, max_spp: int,
            threshold: float) -> float:
-    """Fraction of all pixels that stopped early although their true error exceeds ``threshold``."""
+    """Fraction of all pixels that stopped early although their true error exceeds
+    ``threshold``."""
     wrong = (spp < max_spp) & (relative_error(image, reference) > threshold)
     return float(np.mean(wrong))

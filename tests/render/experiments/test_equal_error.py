@@ -9,6 +9,7 @@ import math
 import pytest
 
 from render.experiments import equal_error as ee
+from render.experiments import equal_error_report as eer
 
 PIXELS = 16  # res 4
 SPPS = (4, 8, 16, 32, 64, 128, 256)
@@ -178,7 +179,7 @@ def test_budget_rule_winning_relmse_and_losing_flip_is_said():
     # a=0.5 (loses against its 0.25): the verdicts name the trade; with FLIP a=0.1 they don't.
     def text(flip_a):
         rows = grid() + budget("budget-elimination", 0.1, flip_a=flip_a)
-        return "\n".join(ee._verdict_lines(ee.curves(rows)["s"]))
+        return "\n".join(eer._verdict_lines(ee.curves(rows)["s"]))
     assert "the least mean error against an even noise level" in text(0.5)
     assert "the least mean error against an even noise level" not in text(0.1)
 
@@ -206,7 +207,7 @@ def test_flipped_numbers_flip_the_headline():
 
 def test_report_writes_figures_and_tables(tmp_path):
     rows = grid() + uniform("uniform-elimination", 1.0, scene="t")
-    text = ee.report(rows, tmp_path)
+    text = eer.report(rows, tmp_path)
     assert (tmp_path / "equal_error_s.png").stat().st_size > 10_000
     assert (tmp_path / "equal_error_t.png").is_file()
     assert "### Scene `s`" in text and "### Scene `t`" in text
@@ -228,7 +229,7 @@ def test_report_writes_figures_and_tables(tmp_path):
 ])
 def test_log_ticks_are_few_and_round(lo, hi, expected):
     # Catches crowded or missing tick labels on the figures' log axes.
-    assert ee.log_ticks(lo, hi) == pytest.approx(expected)
+    assert eer.log_ticks(lo, hi) == pytest.approx(expected)
 
 
 @pytest.mark.parametrize("change, error", [
@@ -344,7 +345,7 @@ def test_end_to_end_on_rendered_rows(tmp_path):
     mi.set_variant("llvm_ad_rgb")
     rows = render_rows(cache=tmp_path / "cache")
     json.dumps(rows)  # rows are JSON-serializable, as the sweep stores them
-    text = ee.report(rows, tmp_path)
+    text = eer.report(rows, tmp_path)
     assert (tmp_path / "equal_error_dof.png").stat().st_size > 20_000
     assert "### Scene `dof`" in text and "`uniform-elimination` (the paper's claim" in text
     by_method = ee.curves(rows)["dof"]
@@ -385,3 +386,36 @@ def test_best_uniform_counts_only_samplers_that_took_the_spp():
                for r in uniform("uniform-orthogonal", 1.0)]
     rows = uniform("uniform-a", 1.0) + rounded
     assert ee.best_uniform(ee.curves(rows)["s"], 64) == ("uniform-a", 1.0 / (64 * PIXELS))
+
+
+def test_best_uniform_counts_float_noise_as_the_same_samples():
+    """Sample counts within 1e-9 relative of the fewest (seed means of float sums) took the
+    spp; one that took 1e-4 more did not, however low its error."""
+    noisy = [{**r, "samples": r["samples"] * (1 + 1e-10), "relmse": r["relmse"] / 2}
+             for r in uniform("uniform-b", 1.0)]
+    more = [{**r, "samples": r["samples"] * (1 + 1e-4), "relmse": r["relmse"] / 4}
+            for r in uniform("uniform-c", 1.0)]
+    rows = uniform("uniform-a", 1.0) + noisy + more
+    method, error = ee.best_uniform(ee.curves(rows)["s"], 64)
+    assert method == "uniform-b" and error == pytest.approx(0.5 / (64 * PIXELS))
+
+
+@pytest.mark.parametrize("samples_ratio, seconds_ratio, words", [
+    (1.049, 1.099, ("ties", "ties")),
+    (1.051, 1.101, ("loses", "loses")),
+    (1.051, 1.099, ("loses", "ties")),
+])
+def test_ties_are_five_percent_in_samples_and_ten_in_seconds(samples_ratio, seconds_ratio,
+                                                             words):
+    """Adaptive elimination needs ``samples_ratio`` times uniform elimination's samples at the
+    64-spp target (error a / samples with a = samples_ratio against a = 1) and, at its cost per
+    sample, ``seconds_ratio`` times its seconds: a tie within 1/1.05 to 1.05 in samples and
+    1/1.10 to 1.10 in seconds."""
+    rows = uniform("uniform-elimination", 1.0) + [
+        row("adaptive-elimination", s, a=samples_ratio,
+            per_sample=1e-6 * seconds_ratio / samples_ratio) for s in THRESHOLD_LEVELS]
+    (t64, _) = ee.speedups(ee.curves(rows)["s"])
+    verdict = t64["ratios"]["adaptive-elimination"]["uniform-elimination"]
+    assert verdict["samples"].ratio == pytest.approx(samples_ratio)
+    assert verdict["seconds"].ratio == pytest.approx(seconds_ratio)
+    assert (verdict["samples"].word, verdict["seconds"].word) == words

@@ -3,6 +3,7 @@ cluster with a worker killed mid-sweep, a driver interrupted by SIGINT)."""
 
 import render  # noqa: F401, I001  first: it points Dr.Jit at a working libLLVM
 import contextlib
+import dataclasses
 import json
 import os
 import shutil
@@ -17,6 +18,7 @@ import pytest
 
 from render import cli, images
 from render.experiments import sweep
+from render.experiments.common import SAMPLERS
 
 ROOT = Path(__file__).resolve().parents[3]
 #: 10 jobs on 16x16 images: 2 seeds x (2 uniform samplers x 2 spp + 1 adaptive threshold).
@@ -149,11 +151,11 @@ def test_shipped_compare_configs_parse():
     assert quick.report == "compare" and len(quick.seeds) >= 2
     # The default grid names scenes and samplers that later work adds; its shape is checked
     # on the raw TOML.
-    data = sweep.tomllib.loads(compare.CONFIG.read_text())
+    data = sweep.config.tomllib.loads(compare.CONFIG.read_text())
     assert data["uniform"]["spp"] == [4, 8, 16, 32, 64, 128, 256]
     assert len(data["uniform"]["samplers"]) == 8 and data["adaptive"]["max_spp"] == 256
     assert set(data["uniform"]["samplers"]) | set(data["adaptive"]["samplers"]) <= set(
-        sweep.SAMPLERS)
+        SAMPLERS)
     assert max(data["adaptive"]["thresholds"]["cornell-box"]) >= 0.05
 
 
@@ -165,7 +167,7 @@ def test_key_covers_configuration_and_code(tmp_path):
     keys = {sweep.job_key(job, code)}
     for change in ({"seed": 7}, {"spp": 8}, {"scene_hash": "0" * 12}, {"warm_repeats": 5},
                    {"variant": "cuda_ad_rgb"}):
-        keys.add(sweep.job_key(sweep.dataclasses.replace(job, **change), code))
+        keys.add(sweep.job_key(dataclasses.replace(job, **change), code))
     keys.add(sweep.job_key(job, "another code"))
     assert len(keys) == 7
     # The fingerprint follows the renderer and the samplers, not the reports or the CLI.
@@ -177,8 +179,11 @@ def test_key_covers_configuration_and_code(tmp_path):
     for harmless in ("render/experiments/compare.py", "render/cli.py", "sampler/cli.py"):
         (tmp_path / harmless).write_text((tmp_path / harmless).read_text() + "\n# note\n")
     assert sweep.code_fingerprint(tmp_path) == before
+    package = sorted(p.relative_to(ROOT).as_posix()
+                     for p in (ROOT / "render/experiments/sweep").glob("*.py"))
+    assert len(package) == 7  # the sweep package's own modules count, each of them
     for relevant in ("render/adaptive.py", "sampler/mitsuba/elimination.py",
-                     "render/experiments/metrics.py"):
+                     "render/experiments/metrics.py", *package):
         path = tmp_path / relevant
         original = path.read_text()
         path.write_text(original + "\n# change\n")
@@ -186,10 +191,37 @@ def test_key_covers_configuration_and_code(tmp_path):
         path.write_text(original)
 
 
+def test_job_keys_and_fingerprints_are_pinned(tmp_path):
+    """A key is the first 24 hex digits of SHA-256 over the job's fields (JSON, sorted keys),
+    a NUL and the code fingerprint; the fingerprint is SHA-256 over ``path NUL content`` of
+    each source of CODE_FILES in sorted order. Digests pinned: a change of either rule would
+    re-run every stored job."""
+    common = {"scene": "dof", "scene_hash": "0123456789ab", "res": 16, "seed": 1,
+              "reference_spp": 256, "variant": "llvm_ad_rgb", "warm_repeats": 2}
+    budget = sweep.Job(kind="budget", sampler="elimination", spp=64, threshold=None, min_spp=8,
+                       budget=16.0, **common)
+    uniform = sweep.Job(kind="uniform", sampler="independent", spp=4, threshold=None,
+                        min_spp=None, **{**common, "seed": 0})
+    assert sweep.job_key(budget, "code") == "ccc29936e9d7362e6096f0a9"
+    assert sweep.job_key(uniform, "code") == "87b03ad6420e7c3cb725524d"
+    for path, text in {"render/adaptive.py": "a = 1\n", "render/cli.py": "cli\n",
+                       "sampler/mitsuba/sets.py": "s\n", "render/experiments/metrics.py": "m\n",
+                       "render/experiments/compare.py": "c\n"}.items():
+        (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / path).write_text(text)
+    # render/adaptive.py, render/experiments/metrics.py and sampler/mitsuba/sets.py count;
+    # the CLI and the report do not.
+    assert sweep.code_fingerprint(tmp_path) == (
+        "28341e1631859e05813a6c0374cd51ca3beb0ce47635eca312d17444e024cae5")
+
+
 def test_same_results():
     row = {"key": "k", "samples": 10, "seconds": 1.0, "relmse": 0.25, "flip": 0.1,
            "missed": None}
     assert sweep.same_results([row], [{**row, "seconds": 2.0, "relmse": 0.25 * (1 + 1e-9)}])
+    # The tolerance is 1e-6 relative: 9e-7 is the same result, 1.1e-6 is not.
+    assert sweep.same_results([row], [{**row, "flip": 0.1 * (1 + 9e-7)}])
+    assert not sweep.same_results([row], [{**row, "flip": 0.1 * (1 + 1.1e-6)}])
     assert not sweep.same_results([row], [{**row, "relmse": 0.25 * (1 + 1e-4)}])
     assert not sweep.same_results([row], [{**row, "samples": 11}])
     assert not sweep.same_results([row], [{**row, "missed": 0.0}])
@@ -222,7 +254,7 @@ def test_failed_job_is_recorded_and_retried(tmp_path, monkeypatch):
             raise RuntimeError("lost the device")
         return real(job, key, *args)
 
-    monkeypatch.setattr(sweep, "run_job", flaky)
+    monkeypatch.setattr(sweep.driver, "run_job", flaky)
     config = sweep.parse_config({**CONFIG, "seeds": [0], "adaptive": {},
                                  "uniform": {"samplers": ["independent"], "spp": [4]}})
     with pytest.raises(RuntimeError, match="1 of 1 jobs failed after 0 retries"):
@@ -237,25 +269,41 @@ def test_failed_job_is_recorded_and_retried(tmp_path, monkeypatch):
         store.close()
 
 
-def test_interrupt_inside_a_job_stops_the_inline_sweep(tmp_path, monkeypatch):
-    """Ctrl-C while the second job renders (a RuntimeError from KeyboardInterrupt, as Dr.Jit
-    hands it back): the sweep stops with KeyboardInterrupt, the first row is kept, and the job
-    is not filed as failed (a rerun runs it)."""
+def _chained_interrupt() -> None:
+    """Ctrl-C as Dr.Jit hands it back from inside mi.render: chained to a RuntimeError."""
+    raise RuntimeError("error while performing a custom operation") from KeyboardInterrupt()
+
+
+def _parser_interrupt() -> None:
+    """Ctrl-C as Mitsuba's scene parser hands it back from a Python plugin's constructor: a
+    new RuntimeError that names it in its message only."""
+    try:
+        signal.raise_signal(signal.SIGINT)
+    except KeyboardInterrupt:
+        pass
+    raise RuntimeError("failed to instantiate sampler plugin: KeyboardInterrupt")
+
+
+@pytest.mark.parametrize("interrupt", [_chained_interrupt, _parser_interrupt])
+def test_interrupt_inside_a_job_stops_the_inline_sweep(tmp_path, monkeypatch, interrupt):
+    """Ctrl-C while the second job renders or loads its scene: the sweep stops with
+    KeyboardInterrupt, the first row is kept, and the job is not filed as failed (a rerun
+    runs it)."""
     real, calls = sweep.run_job, []
 
     def interrupted_second(job, key, *args):
         calls.append(key)
         if len(calls) == 2:
-            raise RuntimeError("error while performing a custom operation"
-                               ) from KeyboardInterrupt()
+            interrupt()
         return real(job, key, *args)
 
-    monkeypatch.setattr(sweep, "run_job", interrupted_second)
+    monkeypatch.setattr(sweep.driver, "run_job", interrupted_second)
     config = sweep.parse_config({**CONFIG, "seeds": [0], "adaptive": {},
                                  "uniform": {"samplers": ["independent"], "spp": [4, 16]}})
     with pytest.raises(KeyboardInterrupt):
         sweep.run(config, tmp_path, progress=False)
     assert len(calls) == 2 and len(_stored(tmp_path)) == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
     store = sweep.Store(tmp_path / sweep.STORE_NAME)
     try:
         assert store.failures() == []
@@ -272,7 +320,7 @@ def test_worker_with_other_code_or_scene_refuses(embedded, tmp_path):
     (ref,) = (out / "cache").glob("reference-*.exr")
     with pytest.raises(RuntimeError, match="sources differ"):
         sweep.run_job(job, "k", str(ref), str(tmp_path), "0" * 64)
-    other = sweep.dataclasses.replace(job, scene_hash="0" * 12)
+    other = dataclasses.replace(job, scene_hash="0" * 12)
     with pytest.raises(RuntimeError, match="scene 'dof' differs"):
         sweep.run_job(other, "k", str(ref), str(tmp_path), sweep.code_fingerprint())
     assert not (tmp_path / "images").exists()
