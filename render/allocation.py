@@ -56,8 +56,8 @@ from .estimators import EPSILON
 
 __all__ = ["BINS_PER_OCTAVE", "DEFAULT_SHARE", "FILL_SHARE", "OWN_WEIGHT", "Estimate",
            "Moments", "Summary", "budget_cut", "calibration", "chosen", "estimate", "fill",
-           "pilot_level", "pooled", "pooled_all", "relative_variance", "shrink", "summarize",
-           "target_cut", "window_sum"]
+           "neighbourhood_mean", "pilot_level", "pooled", "pooled_all", "relative_variance",
+           "shrink", "summarize", "target_cut", "window_sum"]
 
 #: Default defensive share: the part of the budget the pilot spreads uniformly.
 DEFAULT_SHARE = 1 / 8

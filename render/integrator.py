@@ -98,7 +98,8 @@ from .levels import develop as develop_film
 from .plan import (DEFAULT_MIN_SPP, DEFAULT_THRESHOLD, ESTIMATORS, MAX_SPP, Plan,
                    check_channels, check_variant)
 
-__all__ = ["AdaptiveIntegratorBase", "integrator_class", "register"]
+__all__ = ["AdaptiveIntegratorBase", "PROPERTIES", "integrator_class", "read_properties",
+           "register"]
 
 #: The properties, each with its checker of :mod:`sampler.checks` and its default
 #: (None: not given). An integer property takes only ``<integer>``, a float one

@@ -35,6 +35,9 @@ import numpy as np
 
 from .frame import Frame
 
+__all__ = ["EXPAND_LIMIT", "PACKET", "Group", "Pass", "Splat", "add_channels", "footprint_radius",
+           "noise_factor", "pixel_stride", "reduce_mode", "splat_groups", "unpad"]
+
 #: Most floats of a target times CPU threads for which sums are added without atomics
 #: (``ReduceMode.Expand``: one copy of the target per thread, LLVM only; the copies bound
 #: the memory it may take).

@@ -25,13 +25,10 @@ def test_render_adaptive_is_the_module_and_its_function_is_reached_through_it():
 
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Modules held to the rule: every public module of the experiments (the viewer and the sweep
-#: packages among them) and the renderer's modules named here.
-MODULES = sorted(
-    [path for path in (ROOT / "render" / "experiments").rglob("*.py")
-     if not path.name.startswith("_") or path.name == "__init__.py"]
-    + [ROOT / "render" / name for name in ("__init__.py", "cli.py", "images.py", "interrupt.py",
-                                            "estimators.py", "render_image.py")])
+#: Modules held to the rule: every public module of the renderer and of the experiments (the
+#: viewer and the sweep packages among them).
+MODULES = sorted(path for path in (ROOT / "render").rglob("*.py")
+                 if not path.name.startswith("_") or path.name == "__init__.py")
 
 
 def module_name(path: Path) -> str:
