@@ -29,7 +29,7 @@ pixel's denominator steadied); then half of it is replaced by its 3 x 3 neighbou
 (:func:`pooled`): a pixel whose samples happen to agree still takes the level its neighbours
 need. ``v / n`` is the error of independent samples; stratified and blue-noise sets have
 less, by a factor that varies over the image (smooth regions converge faster). So each
-estimate is calibrated by ``q_i = sum d^2 / sum v / n`` over the 9 x 9 pixels around it
+estimate is calibrated by ``q_i = sum d^2 / sum v / n`` over the 5 x 5 pixels around it
 (:func:`calibration`), with ``d`` the relative change of a pixel's mean over its last level,
 whose square estimates the error of the mean before it (``e(n/2) - e(n)``, which is
 ``e(n)`` for independent samples): the prediction follows the sampler. The spread of the
@@ -85,24 +85,47 @@ def pilot_level(budget: float, min_spp: int, share: float = DEFAULT_SHARE) -> in
     return max(1, min(max(min_spp, floor_share), half))
 
 
-def neighbourhood_mean(x: mi.Float, width: int, height: int) -> mi.Float:
-    """Mean of ``x`` over each pixel's 3 x 3 window (the pixels of it inside the grid)."""
+def _vector(k: int) -> type:
+    """The current variant's Dr.Jit type of ``k`` floats a lane (a pixel's quantities
+    gathered together, one load a pixel)."""
+    return {1: mi.Float, 2: mi.Vector2f, 3: mi.Vector3f, 4: mi.Vector4f}[k]
+
+
+def _packed(values: list[mi.Float]) -> mi.Float:
+    """``values`` interleaved (pixel-major, one vector a pixel), evaluated."""
+    k = len(values)
+    out = dr.zeros(mi.Float, dr.width(values[0]) * k)
+    dr.scatter(out, _vector(k)(*values) if k > 1 else values[0],
+               dr.arange(mi.UInt32, dr.width(values[0])))
+    dr.eval(out)
+    return out
+
+
+def _unpacked(vector, k: int) -> list[mi.Float]:
+    return [vector] if k == 1 else [vector[i] for i in range(k)]
+
+
+def neighbourhood_mean(values: list[mi.Float], width: int, height: int) -> list[mi.Float]:
+    """Mean of each of ``values`` over each pixel's 3 x 3 window (the pixels of it inside the
+    grid); up to four values, read together."""
+    k = len(values)
+    packed = _packed(values)
     pixel = dr.arange(mi.UInt32, width * height)
     y = mi.Int32(pixel // width)
     xx = mi.Int32(pixel) - y * width
-    total, count = dr.zeros(mi.Float, width * height), dr.zeros(mi.Float, width * height)
+    total, count = dr.zeros(_vector(k), width * height), dr.zeros(mi.Float, width * height)
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             nx, ny = xx + dx, y + dy
             inside = (nx >= 0) & (nx < width) & (ny >= 0) & (ny < height)
-            total += dr.gather(mi.Float, x, mi.UInt32(ny * width + nx), inside)
+            total += dr.gather(_vector(k), packed, mi.UInt32(ny * width + nx), inside)
             count += dr.select(inside, 1.0, 0.0)
-    return total / count
+    return _unpacked(total / count, k)
 
 
 def pooled(v: mi.Float, width: int, height: int, own: float = OWN_WEIGHT) -> mi.Float:
     """``own`` of each pixel's ``v`` plus ``1 - own`` of its 3 x 3 neighbourhood mean."""
-    return own * v + (1.0 - own) * neighbourhood_mean(v, width, height)
+    return own * v + (1.0 - own) * neighbourhood_mean([v], width, height)[0]
 
 
 @dataclass
@@ -131,11 +154,12 @@ def relative_variance(sums: mi.Color3f, squares: mi.Color3f, n: mi.Float,
     return v / 3.0
 
 
-def pooled_all(values: list[mi.Float], width: int, height: int) -> list[mi.Float]:
-    """:func:`pooled` of each of ``values``, evaluated together first (one kernel for all of
-    them, one for what reads the pooled values)."""
-    dr.eval(values)
-    return [pooled(v, width, height) for v in values]
+def pooled_all(values: list[mi.Float], width: int, height: int,
+               own: float = OWN_WEIGHT) -> list[mi.Float]:
+    """:func:`pooled` of each of ``values`` (up to four), read together: one kernel packs
+    them, one reads what depends on the pooled values."""
+    means = neighbourhood_mean(values, width, height)
+    return [own * v + (1.0 - own) * mean for v, mean in zip(values, means)]
 
 
 @dataclass
@@ -153,33 +177,35 @@ class Estimate:
     key: mi.Int32
 
 
-#: Radius of the window of :func:`calibration` (9 x 9 pixels), and the range of its factor.
-CALIBRATION_RADIUS = 4
-CALIBRATION_RANGE = (0.05, 4.0)
+#: Radius of the window of :func:`calibration` (5 x 5 pixels), and the range of its factor.
+CALIBRATION_RADIUS = 2
+CALIBRATION_RANGE = (0.001, 4.0)
 
 
-def window_sum(x: mi.Float, width: int, height: int, radius: int) -> mi.Float:
-    """Sum of ``x`` over each pixel's (2 radius + 1)^2 window inside the grid: a row pass
-    then a column pass (``x`` and the row sums are evaluated first)."""
+def window_sum(values: list[mi.Float], width: int, height: int,
+               radius: int) -> list[mi.Float]:
+    """Sum of each of ``values`` (up to four) over each pixel's (2 radius + 1)^2 window inside
+    the grid: a row pass then a column pass, each over the values packed together."""
+    k = len(values)
     pixel = dr.arange(mi.UInt32, width * height)
     y = mi.Int32(pixel // width)
     xx = mi.Int32(pixel) - y * width
     for step, coord, size in ((1, xx, width), (width, y, height)):
-        dr.eval(x)
-        total = dr.zeros(mi.Float, width * height)
+        packed = _packed(values)
+        total = dr.zeros(_vector(k), width * height)
         for d in range(-radius, radius + 1):
             inside = (coord + d >= 0) & (coord + d < size)
-            total += dr.gather(mi.Float, x, mi.UInt32(mi.Int32(pixel) + d * step), inside)
-        x = total
-    return x
+            total += dr.gather(_vector(k), packed, mi.UInt32(mi.Int32(pixel) + d * step),
+                               inside)
+        values = _unpacked(total, k)
+    return values
 
 
 def calibration(difference: mi.Float, error: mi.Float, width: int, height: int) -> mi.Float:
     """Each pixel's factor from independent samples' error to its sampler's: the observed
     squared changes of the means over the predicted errors, summed over its window, within
     :data:`CALIBRATION_RANGE` (1 where the window predicts no error)."""
-    observed = window_sum(difference, width, height, CALIBRATION_RADIUS)
-    predicted = window_sum(error, width, height, CALIBRATION_RADIUS)
+    observed, predicted = window_sum([difference, error], width, height, CALIBRATION_RADIUS)
     low, high = CALIBRATION_RANGE
     return dr.select(predicted > 0.0, dr.clip(observed / predicted, low, high), 1.0)
 
@@ -189,51 +215,59 @@ def calibration(difference: mi.Float, error: mi.Float, width: int, height: int) 
 LOG_FLOOR = 1e-3
 
 
-def shrink(u: mi.Float, lower: mi.Float, upper: mi.Float) -> tuple[mi.Float, float]:
+def shrink(u: mi.Float, raw: tuple[mi.Float, mi.Float, mi.Float]) -> tuple[mi.Float, float]:
     """``u`` shrunk towards its geometric mean in log space by the part of its spread that
     the estimates' noise does not explain (one host read), and that part ``kappa``.
 
-    With ``t = log(u + f)``, the noise of ``t`` is measured by two independent half-sample
-    estimates: ``N = mean((t_lower - t_upper)^2) / 4`` (each half has twice the full
-    estimate's noise variance). ``kappa = max(0, 1 - N / var(t))`` (James-Stein): 0 where all
-    pixels are alike but for noise, so equal variance everywhere gives uniform rendering; near
-    1 where real differences dominate.
+    ``raw``: each pixel's unpooled ``v`` from all its samples, and from the halves before and
+    in its last level, two independent estimates. With ``t = log(v + f)``, their noise is
+    ``N = mean((t_lower - t_upper)^2) / 4`` (a half has twice the noise variance of the
+    whole); ``kappa = max(0, 1 - N / var(t))`` (James-Stein): 0 where the pixels differ by
+    noise alone, so equal variance everywhere renders uniformly; near 1 where real differences
+    dominate. Measured on unpooled estimates, ``kappa`` errs low for the pooled ``u`` (whose
+    noise is less): more shrinkage, never less.
     """
-    floor = LOG_FLOOR * dr.mean(u)
-    t = dr.log(u + floor)
+    whole, lower, upper = raw
+    floor = LOG_FLOOR * dr.mean(whole)
+    t = dr.log(whole + floor)
     noise = dr.log(lower + floor) - dr.log(upper + floor)
     stats = [dr.mean(t), dr.mean(t * t), dr.mean(noise * noise)]
     dr.eval(stats)
     mean, square, noise_sq = (float(x[0]) for x in stats)
     spread = square - mean * mean
     kappa = max(0.0, 1.0 - 0.25 * noise_sq / spread) if spread > 0 else 0.0
-    # Opaque: a new mean or kappa each round must not make a new kernel.
-    mean_t, kappa_t = dr.opaque(mi.Float, mean), dr.opaque(mi.Float, kappa)
-    return dr.exp(mean_t + kappa_t * (t - mean_t)) - floor, kappa
+    floor_u = LOG_FLOOR * dr.mean(u)
+    t_u = dr.log(u + floor_u)
+    mean_u = dr.mean(t_u)
+    # Opaque: a new kappa each round must not make a new kernel.
+    kappa_t = dr.opaque(mi.Float, kappa)
+    return dr.exp(mean_u + kappa_t * (t_u - mean_u)) - floor_u, kappa
 
 
 def estimate(m: Moments, *, width: int, height: int, max_spp: int) -> Estimate:
     """The round's :class:`Estimate` of every pixel from its :class:`Moments`.
 
-    ``v`` of all the pixel's samples, and of the halves before and in its last level (two
-    independent estimates for :func:`shrink`), each over the pooled means of its samples
-    (a noisy pixel's denominator steadied), then pooled.
+    ``v`` of all the pixel's samples over its pooled means (a noisy pixel's denominator
+    steadied), pooled, calibrated and shrunk (:func:`shrink`, whose noise comes from ``v`` of
+    the halves before and in the last level, each over its own means).
     """
     n = mi.Float(m.spp)
     half = 0.5 * n
-    parts = ((m.sums, m.squares, n), (m.sums_before, m.squares_before, half),
-             (m.sums - m.sums_before, m.squares - m.squares_before, half))
-    means = pooled_all([sums[c] / count for sums, _, count in parts for c in range(3)],
-                       width, height)
-    v = [relative_variance(sums, squares, count, mi.Color3f(means[3 * k:3 * k + 3]))
-         for k, (sums, squares, count) in enumerate(parts)]
-    u, lower, upper = pooled_all(v, width, height)
+    own = [m.sums[c] / n for c in range(3)]
+    means = pooled_all(own, width, height)
+    u = relative_variance(m.sums, m.squares, n, mi.Color3f(means))
     d2 = mi.Float(0.0)
     for c in range(3):
-        change = m.sums[c] / n - dr.select(n >= 2.0, m.sums_before[c] / half, m.sums[c] / n)
+        change = own[c] - dr.select(n >= 2.0, m.sums_before[c] / half, own[c])
         d2 += change * change / (means[c] * means[c] + EPSILON * EPSILON)
+    (u,) = pooled_all([u], width, height)
     u *= calibration(d2 / 3.0, u / n, width, height)
-    alloc, _ = shrink(u, lower, upper)
+    upper = mi.Color3f(m.sums - m.sums_before), mi.Color3f(m.squares - m.squares_before)
+    raw = [relative_variance(sums, squares, count, mi.Color3f(sums / count))
+           for sums, squares, count in ((m.sums, m.squares, n),
+                                        (m.sums_before, m.squares_before, half),
+                                        (*upper, half))]
+    alloc, _ = shrink(u, tuple(raw))
     gain = alloc / (2.0 * n * n)  # the first item's gain per sample
     low, high = KEY_OCTAVES
     # A pixel without an estimate (one sample) goes first; log2(0) = -inf clamps to the bottom.

@@ -306,6 +306,7 @@ def _allocated_levels(tracer: Tracer, plan: Plan, progress: _Progress) -> Levels
     while True:
         est = state.estimate()
         summary = state.summarize(est)
+        estimated_at = mi.UInt32(state.spp)  # a copy: the doublings below change state.spp
         if plan.target is not None:
             reduction = summary.q * summary.error - plan.target * pixels
             if reduction <= 0:
@@ -329,17 +330,21 @@ def _allocated_levels(tracer: Tracer, plan: Plan, progress: _Progress) -> Levels
                                    list(state.wavefronts)))
         if final or not go_on:
             break
-    return _finish(state)
+    return _finish(state, est, summary, estimated_at)
 
 
-def _finish(state: _Allocation) -> Levels:
-    """The :class:`Levels` of an allocated render, with its error map and predictions."""
-    est = state.estimate()
-    summary = state.summarize(est)
+def _finish(state: _Allocation, est: allocation.Estimate, summary: allocation.Summary,
+            estimated_at: mi.UInt32) -> Levels:
+    """The :class:`Levels` of an allocated render, with its error map and predictions: the
+    last round's estimates, each moved by the model ``e ~ 1 / n`` to the pixel's final spp
+    (``estimated_at``: the spp they were made at; the pixels doubled since halve)."""
     pixels = state.tracer.frame.pixels
+    final = est.error * mi.Float(estimated_at) / mi.Float(state.spp)
+    total = dr.sum(final)
+    dr.eval(total)
+    error_sum = float(total[0])
     mean_spp = sum(state.wavefronts) / pixels
-    error = dr.sqrt(summary.q * est.error)
-    gain = (summary.weighted / (mean_spp * summary.error) if summary.error > 0
-            else math.nan)
-    return Levels(state.tracer.splat, state.tracer.frame, state.spp, error, state.wavefronts,
-                  predicted_error=summary.q * summary.error / pixels, predicted_gain=gain)
+    gain = summary.weighted / (mean_spp * error_sum) if error_sum > 0 else math.nan
+    return Levels(state.tracer.splat, state.tracer.frame, state.spp,
+                  dr.sqrt(summary.q * final), state.wavefronts,
+                  predicted_error=summary.q * error_sum / pixels, predicted_gain=gain)

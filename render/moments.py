@@ -88,6 +88,10 @@ class ThresholdSums(Sums):
 
 
 def _gather_rgb(array: mi.Float, pixels: mi.UInt32, stride: int) -> mi.Color3f:
+    """The first three floats of each pixel's ``stride`` (one packet load where it is 4)."""
+    if stride == RGB_STRIDE:
+        v = dr.gather(mi.Vector4f, array, pixels)
+        return mi.Color3f(v.x, v.y, v.z)
     base = pixels * stride
     return mi.Color3f([dr.gather(mi.Float, array, base + c) for c in range(3)])
 

@@ -42,6 +42,9 @@ ORACLE = "tests/sampler/test_oracle.py"
 PROPERTY = f"{ORACLE}::test_same_selection_and_order_as_the_paper"
 WEIGHTS = "tests/render/experiments/test_figure_weights.py"
 THRESHOLD = "tests/render/test_threshold.py"
+BUDGET = "tests/render/test_budget.py"
+ALLOCATION_TESTS = "tests/render/test_allocation.py"
+ALLOCATION = "render/allocation.py"
 VIEWER = "render/experiments/viewer/static"
 BROWSER = "tests/render/experiments/test_viewer_browser.py"
 ESTIMATORS = "tests/render/test_estimators.py"
@@ -255,6 +258,42 @@ MUTANTS = [
           ("M60", "FLAT_GROWTH", "0.02", "0.018"), ("M61", "SPECTRUM_TOLERANCE", "0.05", "0.07"),
           ("M62", "FOLLOWS_MAP", "0.9", "0.85"), ("M63", "NLOGN_EXPONENT", "1.3", "1.35"),
           ("M64", "WHITE_TOLERANCE", "0.2", "0.3"), ("M65", "LOW_PILE", "2.0", "1.9"))],
+    Mutant("M80", "budget rule: items ranked by v / n, not by the gain per sample v / n^2",
+           ALLOCATION, "    gain = alloc / (2.0 * n * n)", "    gain = alloc / (2.0 * n)",
+           (f"{BUDGET}::test_the_allocation_follows_the_optimum",)),
+    Mutant("M81", "budget rule: no pooling with the neighbourhood", ALLOCATION,
+           "OWN_WEIGHT = 0.5", "OWN_WEIGHT = 1.0",
+           (f"{BUDGET}::test_equal_variance_everywhere_is_uniform_rendering",
+            f"{ALLOCATION_TESTS}::test_pilot_level_by_hand")),
+    Mutant("M82", "budget rule: no shrinkage of the estimates' noise", ALLOCATION,
+           "    kappa = max(0.0, 1.0 - 0.25 * noise_sq / spread) if spread > 0 else 0.0",
+           "    kappa = 1.0", (f"{BUDGET}::test_equal_variance_everywhere_is_uniform_rendering",)),
+    Mutant("M83", "budget rule: a round's cut lets 10% more than the budget left through",
+           ALLOCATION, "    fits = np.flatnonzero(above <= remaining)",
+           "    fits = np.flatnonzero(above <= 1.1 * remaining)",
+           (f"{ALLOCATION_TESTS}::test_budget_cut_by_hand",)),
+    Mutant("M84", "budget rule: the fill overspends by one doubling", ALLOCATION,
+           "        fits = spent <= dr.opaque(mi.UInt64, remaining)",
+           "        fits = spent <= dr.opaque(mi.UInt64, remaining + 8)",
+           (f"{BUDGET}::test_the_budget_is_never_exceeded_and_spent",)),
+    Mutant("M85", "budget rule: the pilot without the defensive share", ALLOCATION,
+           "    return max(1, min(max(min_spp, floor_share), half))",
+           "    return max(1, min(min_spp, half))",
+           (f"{BUDGET}::test_the_pilot_is_the_defensive_share",)),
+    Mutant("M86", "budget rule: a pass's doublings restart their pixels' sequences at 0",
+           "render/trace.py",
+           "    return Lanes(pixel, count + (local & (count - 1)), count << 1, groups, lanes)",
+           "    return Lanes(pixel, (local & (count - 1)), count << 1, groups, lanes)",
+           (f"{BUDGET}::test_pixels_keep_the_prefixes_of_their_sequences",)),
+    Mutant("M87", "budget rule: estimates not calibrated to the sampler's convergence",
+           ALLOCATION, "    u *= calibration(d2 / 3.0, u / n, width, height)\n", "",
+           (f"{BUDGET}::test_the_estimate_follows_the_samplers_convergence",)),
+    Mutant("M88", "budget rule: the calibration floor at 0.05", ALLOCATION,
+           "CALIBRATION_RANGE = (0.001, 4.0)", "CALIBRATION_RANGE = (0.05, 4.0)",
+           (f"{BUDGET}::test_the_estimate_follows_the_samplers_convergence",)),
+    Mutant("M89", "filter noise factor not squared for the second axis", "render/splat.py",
+           "    return float(np.sum(share * share) ** 2)", "    return float(np.sum(share * share))",
+           (f"{ALLOCATION_TESTS}::test_noise_factor_by_hand",)),
 ]
 
 

@@ -70,12 +70,12 @@ def test_shrink_keeps_real_differences_and_removes_noise():
     the estimates themselves (all spread is noise): kappa 0, one value for all."""
     rng = np.random.default_rng(0)
     u = mi.Float(np.exp(rng.normal(size=4096)).astype(np.float32))
-    same, kappa = al.shrink(u, u, u)
+    same, kappa = al.shrink(u, (u, u, u))
     assert kappa == pytest.approx(1.0)
     np.testing.assert_allclose(np.asarray(same), np.asarray(u), rtol=1e-4)
     a, b = (mi.Float(np.exp(rng.normal(size=4096) * np.sqrt(2)).astype(np.float32))
             for _ in range(2))
-    flat, kappa = al.shrink(u, a, b)
+    flat, kappa = al.shrink(u, (u, a, b))
     assert kappa < 0.1
     assert np.ptp(np.log(np.asarray(flat))) < 0.1 * np.ptp(np.log(np.asarray(u)))
 

@@ -127,16 +127,16 @@ def test_the_pilot_is_the_defensive_share():
     """Budget 256 with the default share 1/8: no pixel below 32 spp, whatever the estimates
     say (here inverted: the quietest pixels look the noisiest), so the expected error is at
     most uniform rendering's at 32 spp, 8x uniform's at the budget."""
-    original = allocation.pooled
+    original = allocation.pooled_all
 
-    def inverted(v, width, height, own=allocation.OWN_WEIGHT):
-        return 1.0 / (original(v, width, height, own) + 1e-3)
+    def inverted(values, width, height, own=allocation.OWN_WEIGHT):
+        return [1.0 / (p + 1e-3) for p in original(values, width, height, own)]
 
-    allocation.pooled = inverted
+    allocation.pooled_all = inverted
     try:
         result, v = render_noise(1.0, 8.0, budget=256)
     finally:
-        allocation.pooled = original
+        allocation.pooled_all = original
     assert result.spp.min() >= 32
     assert expected_error(v, result.spp) <= expected_error(v, np.full_like(result.spp, 32))
     assert result.spp[v > 2].mean() < result.spp[v < 2].mean()  # the estimate was adversarial
@@ -190,3 +190,32 @@ def test_both_rules_through_the_integrator(rule):
         assert 0.9 * 6 * 24 * 16 <= integrator.last_samples <= 6 * 24 * 16
     else:
         assert estimated <= 0.002 and integrator.last_spp.max() > 8
+
+
+def Smooth(sigma: float) -> "mi.SamplingIntegrator":
+    """``mu`` plus ``sigma sqrt(3) (2u - 1)`` from the sampler's own 1D value: with a
+    stratified sampler its mean converges far faster than independent samples'."""
+
+    class Integrator(mi.SamplingIntegrator):
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            value = MU + sigma * 3.0**0.5 * (2.0 * sampler.next_1d() - 1.0)
+            return mi.Spectrum(value), True, []
+
+        def aov_names(self):
+            return []
+
+    return Integrator(mi.Properties())
+
+
+def test_the_estimate_follows_the_samplers_convergence():
+    """pmj02 on a smooth 1D integrand: the error of a pixel's mean falls as n^-3, far below
+    independent samples' v / n (over 200x off at 16 spp). Calibrated by the observed changes
+    of the pixels' means, whose square estimates e(n/2) - e(n) = (2^3 - 1) e(n), the estimate
+    is within that factor of the true image relMSE (against the exact mean): 4x to 10x."""
+    scene = noise_scene("pmj02")
+    result = adaptive(scene, budget=16, max_spp=1024, integrator=Smooth(1.0),
+                      sampler=scene.sensors()[0].sampler())
+    true = float(np.mean((result.image[..., :3] - MU) ** 2 / (MU**2 + EPSILON**2)))
+    independent = float(np.mean(1.0 / (MU**2 + EPSILON**2) / result.spp))
+    assert independent > 200 * true
+    assert 4 * true <= result.predicted_error <= 10 * true
