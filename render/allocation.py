@@ -93,10 +93,7 @@ def _vector(k: int) -> type:
 
 def _packed(values: list[mi.Float]) -> mi.Float:
     """``values`` interleaved (pixel-major, one vector a pixel), evaluated."""
-    k = len(values)
-    out = dr.zeros(mi.Float, dr.width(values[0]) * k)
-    dr.scatter(out, _vector(k)(*values) if k > 1 else values[0],
-               dr.arange(mi.UInt32, dr.width(values[0])))
+    out = dr.ravel(_vector(len(values))(*values)) if len(values) > 1 else mi.Float(values[0])
     dr.eval(out)
     return out
 

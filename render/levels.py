@@ -323,14 +323,19 @@ def _allocated_levels(tracer: Tracer, plan: Plan, progress: _Progress) -> Levels
         if dr.width(chosen) == 0:
             break
         spent += state.double(chosen)
-        error = dr.sqrt(summary.q * est.error)
-        go_on = progress.go_on(lambda: int(dr.max(state.spp)[0]), dr.width(chosen),
-                               state.wavefronts, lambda: Levels(
-                                   tracer.splat, frame, mi.UInt32(state.spp), error,
-                                   list(state.wavefronts)))
-        if final or not go_on:
+        if not progress.go_on(lambda: int(dr.max(state.spp)[0]), dr.width(chosen),
+                              state.wavefronts, lambda: _snapshot(state, est, summary,
+                                                                  estimated_at)) or final:
             break
     return _finish(state, est, summary, estimated_at)
+
+
+def _snapshot(state: _Allocation, est: allocation.Estimate, summary: allocation.Summary,
+              estimated_at: mi.UInt32) -> Levels:
+    """A copy of the state for a callback's preview."""
+    error = dr.sqrt(summary.q * est.error * mi.Float(estimated_at) / mi.Float(state.spp))
+    return Levels(state.tracer.splat, state.tracer.frame, mi.UInt32(state.spp), error,
+                  list(state.wavefronts))
 
 
 def _finish(state: _Allocation, est: allocation.Estimate, summary: allocation.Summary,
