@@ -194,9 +194,12 @@ def _allocated_lines(runs: dict, tol: float) -> list[str]:
                  f"`adaptive_ordered`'s) and predicted a gain of "
                  f"{budget['predicted_gain']:.2f}x over uniform rendering with them.")
     target = runs["target_ordered"]
+    capped = target["samples"] >= runs["uniform"]["samples"]
+    stop = ("took max_spp everywhere before its estimate got there: it ended" if capped
+            else "stopped")
     lines.append(
         f"- `target_ordered` aimed at `uniform`'s relMSE ({runs['uniform']['relmse']:.5f}): it "
-        f"stopped at an estimated relMSE of {target['estimated_relmse']:.5f} with "
+        f"{stop} at an estimated relMSE of {target['estimated_relmse']:.5f} with "
         f"{100 * _ratio(target['samples'], runs['uniform']['samples']):.1f}% of `uniform`'s "
         f"samples; its true relMSE is {target['relmse']:.5f} "
         f"({_ratio(target['relmse'], target['estimated_relmse']):.2f}x the estimate).")
@@ -242,7 +245,7 @@ def readme(summary: dict, *, estimator: str, min_spp: int, reference_spp: int,
         "Verdicts (computed from the table):\n\n" + "\n".join(verdict_lines) + "\n\n"
         f"Samples per pixel (top) and true relative error (bottom, 0 to "
         f"{ERROR_MAP_RANGE:g}x the threshold):\n\n![spp and error maps](comparison.png)\n\n"
-        f"Reference, uniform, adaptive ordered, adaptive unordered:\n\n{pics}\n")
+        f"Reference, uniform, adaptive ordered and unordered, budget ordered:\n\n{pics}\n")
 
 
 def experiment(scene: str = scenes.DEFAULT_SCENE, *, res: int = 512, max_spp: int = 64,

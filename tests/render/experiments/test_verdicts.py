@@ -128,7 +128,11 @@ def test_experiment_readme_verdicts_follow_the_numbers():
     assert ("`budget_ordered` has the lower relMSE and the higher FLIP against "
             "`adaptive_ordered`") in traded
     assert "its true relMSE is 0.00120 (1.33x the estimate)" in good
-    assert "with 30.0% of `uniform`'s samples" in good
+    assert "with 30.0% of `uniform`'s samples" in good and "max_spp everywhere" not in good
+    capped = _summary(1.01e-3, 0.03)
+    capped["runs"]["target_ordered"]["samples"] = 100
+    assert "took max_spp everywhere" in readme(capped, estimator="difference", min_spp=8,
+                                               reference_spp=256, command="x")
 
 
 def test_claim_states_whether_it_holds():
