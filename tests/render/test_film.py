@@ -79,16 +79,28 @@ def test_one_level_of_mitsubas_sampler_is_mi_render():
     np.testing.assert_allclose(got.image, want, rtol=1e-5, atol=1e-6)
 
 
+def two_pixels() -> tuple:
+    """A 2 x 1 film with the gaussian filter, prepared, and an empty splat of it."""
+    film = mi.load_dict({"type": "hdrfilm", "width": 2, "height": 1,
+                         "rfilter": {"type": "gaussian"}})
+    film.prepare([])
+    return film, Splat(film, Frame(film), 4, 4, weight_index=3)
+
+
+def assert_filtered_means(film, image, a: float, b: float) -> None:
+    """Pixel A holds (f0 a + f1 b) / (f0 + f1) and B the mirror: the filter applied to the
+    per-pixel means a and b."""
+    f0, f1 = (film.rfilter().eval(0.0), film.rfilter().eval(1.0))
+    assert image[0, 0, 0] == pytest.approx((f0 * a + f1 * b) / (f0 + f1), rel=1e-5)
+    assert image[0, 1, 0] == pytest.approx((f1 * a + f0 * b) / (f0 + f1), rel=1e-5)
+
+
 def test_each_sample_is_weighted_by_one_over_its_pixels_spp():
     """Two pixels side by side: A with one sample of value a, B with four of value b, all at
     pixel centres. Developed A must be (f0 a + f1 b) / (f0 + f1) (the filter applied to the
     per-pixel means); a plain filter-weighted average would give (f0 a + 4 f1 b) / (f0 + 4 f1).
     Catches a missing 1/spp weight or one taken from the wrong pixel."""
-    film = mi.load_dict({"type": "hdrfilm", "width": 2, "height": 1,
-                         "rfilter": {"type": "gaussian"}})
-    film.prepare([])
-    frame = Frame(film)
-    splat = Splat(film, frame, 4, 4, weight_index=3)
+    film, splat = two_pixels()
     a, b = 1.0, 5.0
 
     def add(pixels, count, values):
@@ -102,10 +114,8 @@ def test_each_sample_is_weighted_by_one_over_its_pixels_spp():
     add([0, 1], 1, [a, b])  # level 1: both pixels
     add([1], 1, [b])        # level 2: B only
     add([1], 2, [b])        # level 4: B only
-    image = np.asarray(develop(film, [], splat.block(mi.UInt32([1, 4]))))
-    f0, f1 = (film.rfilter().eval(0.0), film.rfilter().eval(1.0))
-    assert image[0, 0, 0] == pytest.approx((f0 * a + f1 * b) / (f0 + f1), rel=1e-5)
-    assert image[0, 1, 0] == pytest.approx((f1 * a + f0 * b) / (f0 + f1), rel=1e-5)
+    assert_filtered_means(film, np.asarray(develop(film, [], splat.block(mi.UInt32([1, 4])))),
+                          a, b)
 
 
 def test_a_pass_of_groups_splats_each_group_from_its_own_lanes():
@@ -113,11 +123,7 @@ def test_a_pass_of_groups_splats_each_group_from_its_own_lanes():
     lane 0, then B's three at lanes 1-3 (a group starting at lane 1). Developed as above from
     the per-pixel means; catches a group read from lane 0 instead of its first lane, or
     weighted by another group's spp."""
-    film = mi.load_dict({"type": "hdrfilm", "width": 2, "height": 1,
-                         "rfilter": {"type": "gaussian"}})
-    film.prepare([])
-    frame = Frame(film)
-    splat = Splat(film, frame, 4, 4, weight_index=3)
+    film, splat = two_pixels()
     a, b = 1.0, 5.0
     pixel = mi.UInt32([0, 1, 1, 1])
     pos = mi.Point2f(mi.Float(pixel) + 0.5, mi.Float(0.5))
@@ -126,10 +132,8 @@ def test_a_pass_of_groups_splats_each_group_from_its_own_lanes():
     groups = [Group(mi.UInt32([0]), 1, 0), Group(mi.UInt32([1]), 1, 1),
               Group(mi.UInt32([1]), 2, 2)]
     splat.add(pixel, pos, [value, value, value, mi.Float(1.0)], groups, last=False)
-    image = np.asarray(develop(film, [], splat.block(mi.UInt32([1, 3]))))
-    f0, f1 = (film.rfilter().eval(0.0), film.rfilter().eval(1.0))
-    assert image[0, 0, 0] == pytest.approx((f0 * a + f1 * b) / (f0 + f1), rel=1e-5)
-    assert image[0, 1, 0] == pytest.approx((f1 * a + f0 * b) / (f0 + f1), rel=1e-5)
+    assert_filtered_means(film, np.asarray(develop(film, [], splat.block(mi.UInt32([1, 3])))),
+                          a, b)
 
 
 def test_stopped_regions_hold_their_prefix_image():
