@@ -221,7 +221,7 @@ def shrink(u: mi.Float, raw: tuple[mi.Float, mi.Float, mi.Float]) -> tuple[mi.Fl
     ``N = mean((t_lower - t_upper)^2) / 4`` (a half has twice the noise variance of the
     whole); ``kappa = max(0, 1 - N / var(t))`` (James-Stein): 0 where the pixels differ by
     noise alone, so equal variance everywhere renders uniformly; near 1 where real differences
-    dominate. Measured on unpooled estimates, ``kappa`` errs low for the pooled ``u`` (whose
+    dominate. Taken from unpooled estimates, ``kappa`` errs low for the pooled ``u`` (whose
     noise is less): more shrinkage, never less.
     """
     whole, lower, upper = raw
