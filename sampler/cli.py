@@ -88,8 +88,9 @@ def load_points(path: Path) -> np.ndarray:
 # ------------------------------------------------------------------------------- generate
 
 
-#: Bytes per candidate that an elimination needs at least besides its points: measured about
-#: 310 in 2D (n = 200000, ratio 5; the neighbour graph dominates), more in higher dimensions.
+#: Bytes per candidate that an elimination needs at least besides its points: a floor below
+#: the neighbour graph's share in 2D, which grows with the dimension (docs/algorithm.md,
+#: "Command line").
 MIN_BYTES_PER_CANDIDATE = 128
 
 

@@ -112,9 +112,9 @@ def laine_karras(x, seed):
     bits ``0..k`` of ``x``: an addition, a multiplication by an odd number and
     ``x ^= x * even`` carry upwards only (the permutation of Laine & Karras 2011, "Stratified
     sampling for stochastic transparency", with two of their multiplier constants and, as in
-    Burley 2020, an odd multiplier taken from the seed). Three multiplications: they are the
-    cost of the scramble (measured: one of Laine & Karras' four-constant form costs 1.6x this
-    one), and the samplers call it once per coordinate.
+    Burley 2020, an odd multiplier taken from the seed). Three multiplications, not the
+    four-constant form: they are the cost of the scramble, which the samplers call once per
+    coordinate (docs/samplers.md, "Cost").
     """
     x = (x + seed) & MASK32
     x = x ^ ((x * 0x6C50B47C) & MASK32)

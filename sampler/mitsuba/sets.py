@@ -47,14 +47,13 @@ SINGLE_SETS = 4
 JOINT_PAIRS = 3
 #: Weight limiting of the 6D set. The paper's beta = 0.65 is tuned in 2D; in 6D eq. (3)
 #: overestimates r_max, so the limit distance exceeds typical neighbour distances and the full
-#: set gets worse than random (64 from 320, mean of 40: rho 0.21 against 0.27 for random
-#: points, 0.55 with beta = 0; the prefixes 4..32 are alike, 0.57-0.60, for both).
+#: set gets worse than random (docs/sampler.md, "The sets").
 JOINT_BETA = 0.0
 #: Default candidate-to-sample ratio M/N (see README: per-pixel prefix rho against M/N).
 DEFAULT_RATIO = 5.0
 #: Candidates per stored set. Every pixel shares these few sets, so one poor draw would show in
-#: every pixel; keeping the best of 4 by worst prefix rho costs ~0.05 s for 64 samples. (Of 300
-#: single draws of 64 from 320, 8% have a prefix with rho < 0.60; mean worst prefix 0.626.)
+#: every pixel, and a poor draw is common enough to keep the best of 4 by worst prefix rho
+#: (docs/sampler.md, "The sets").
 TRIES = 4
 
 
