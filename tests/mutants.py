@@ -58,6 +58,14 @@ SWEEP = "tests/render/experiments/test_sweep.py"
 STORE = "render/experiments/sweep/store.py"
 FIGURES = "tests/render/experiments/test_figures.py"
 CRITERIA = "tests/render/experiments/test_figure_notes.py::test_each_criterion_sits_where_it_says"
+RULES = "tests/test_code_rules.py"
+#: The code rules' mutants all change this small module (23 lines, one 10-line function).
+RULED = "render/interrupt.py"
+RULED_ID = f"[{RULED}]"
+INTERRUPTED = "def interrupted(exc: BaseException | None) -> bool:"
+LOOP = """        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+"""
 
 MUTANTS = [
     Mutant("M1", "no reversal of a progressive stage's eliminations", "sampler/rounds_numba.py",
@@ -294,6 +302,38 @@ MUTANTS = [
     Mutant("M89", "filter noise factor not squared for the second axis", "render/splat.py",
            "    return float(np.sum(share * share) ** 2)", "    return float(np.sum(share * share))",
            (f"{ALLOCATION_TESTS}::test_noise_factor_by_hand",)),
+    Mutant("M90", "a module of 501 lines", RULED, '__all__ = ["interrupted"]\n',
+           '__all__ = ["interrupted"]\n' + "".join(f"_PAD_{i} = {i}\n" for i in range(478)),
+           (f"{RULES}::test_module_size{RULED_ID}",)),
+    Mutant("M91", "a function of 81 lines", RULED, "    seen = set()\n",
+           "    seen = set()\n" + "".join(f"    _{i} = {i}\n" for i in range(71)),
+           (f"{RULES}::test_function_size{RULED_ID}",)),
+    Mutant("M92", "a function with 11 positional parameters", RULED, INTERRUPTED,
+           INTERRUPTED.replace("None)", "None, " + ", ".join(f"a{i}=0" for i in range(10)) + ")"),
+           (f"{RULES}::test_parameter_count{RULED_ID}",)),
+    Mutant("M93", "a numba kernel with 10 positional and 1 keyword-only parameters", RULED,
+           '__all__ = ["interrupted"]\n',
+           '__all__ = ["interrupted"]\n\nimport numba\n\n\n@numba.njit(cache=True)\n'
+           "def _kernel(" + ", ".join(f"a{i}" for i in range(10)) + ", *, a10=0):\n"
+           "    return a0\n",
+           (f"{RULES}::test_parameter_count{RULED_ID}",)),
+    Mutant("M94", "six lines copied into a new function", RULED, LOOP,
+           LOOP + """    return False
+
+
+def _copy(exc):
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+""" + LOOP, (f"{RULES}::test_no_repeated_blocks{RULED_ID}",)),
+    Mutant("M95", "a timing in a comment", RULED, "    seen = set()\n",
+           "    seen = set()  # 0.21 s before, 0.17 s after\n",
+           (f"{RULES}::test_no_measurements_in_comments_or_docstrings{RULED_ID}",)),
+    Mutant("M96", "a speed factor in a docstring", RULED,
+           "chain of ``__cause__`` / ``__context__``)",
+           "chain of ``__cause__`` / ``__context__``; 3x faster than a traceback walk)",
+           (f"{RULES}::test_no_measurements_in_comments_or_docstrings{RULED_ID}",)),
 ]
 
 
