@@ -317,12 +317,12 @@ MUTANTS = [
            "def _kernel(" + ", ".join(f"a{i}" for i in range(10)) + ", *, a10=0):\n"
            "    return a0\n",
            (f"{RULES}::test_parameter_count{RULED_ID}",)),
-    Mutant("M94", "six lines copied into a new function", RULED, LOOP,
+    Mutant("M94", "six lines copied into a new function (the loop and the return)", RULED, LOOP,
            LOOP + """    return False
 
 
 def _copy(exc):
-    seen = set()
+    seen = set([])
     while exc is not None and id(exc) not in seen:
         if isinstance(exc, KeyboardInterrupt):
             return True
