@@ -127,10 +127,12 @@ def test_the_committed_comparison_builds_a_page_without_its_images():
 def test_cli_view_writes_the_page_and_refuses_a_folder_without_results(tmp_path, capsys):
     assert cli.main(["view", str(tmp_path), "--no-open"]) == 2
     assert "holds neither rows.json" in capsys.readouterr().err
-    shutil.copy(ROOT / "results" / "compare" / "rows.json", tmp_path)
+    rows = ROOT / "results" / "compare" / "rows.json"
+    shutil.copy(rows, tmp_path)
     assert cli.main(["view", str(tmp_path), "--no-open"]) == 0
     assert f"wrote {tmp_path / 'report.html'}" in capsys.readouterr().out
-    assert _page_data((tmp_path / "report.html").read_text())["rows"] == 718
+    page_rows = _page_data((tmp_path / "report.html").read_text())["rows"]
+    assert page_rows == len(json.loads(rows.read_text()))
 
 
 def test_code_version_and_machine(monkeypatch, tmp_path):
