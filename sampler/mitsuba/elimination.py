@@ -49,6 +49,7 @@ from .. import checks
 from . import lanes, sets
 from .lanes import LaneSampler
 from .scrambling import full_permutation, hash32, prefix_permutation, toroidal, unit
+from .tables import DeviceTable, device_table
 
 NAME = "elimination"
 # Salts that separate the hash streams (arbitrary odd constants).
@@ -57,33 +58,23 @@ _TAG_Y = 0x297A2D39
 
 
 class _Tables:
-    """Holds the set family as backend arrays; Dr.Jit does not traverse plain objects, so
-    the tables stay out of loop state (they have another size than the wavefront)."""
+    """The set family's 2D and 1D sets as device tables (:mod:`sampler.mitsuba.tables`)."""
 
     def __init__(self, family: sets.SetFamily):
         self.family = family
         self.n = family.sample_count
         self.bits = self.n.bit_length() - 1
-        self.pairs_count, self.singles_count = family.pairs.shape[0], family.singles.shape[0]
         self.joint = family.joint_pairs
-        if dr.is_jit_v(mi.Float):
-            self.pairs = mi.Float(family.pairs.ravel())
-            self.singles = mi.Float(family.singles.ravel())
-            dr.eval(self.pairs, self.singles)
-        else:
-            self.pairs, self.singles = family.pairs, family.singles
+        self.pairs = DeviceTable(family.pairs, mi.Float)
+        self.singles = DeviceTable(family.singles, mi.Float)
 
     def pair(self, set_index, index):
         """Sample ``index`` of 2D set ``set_index`` as an ``mi.Point2f``."""
-        if dr.is_jit_v(mi.Float):
-            return dr.gather(mi.Point2f, self.pairs, set_index * self.n + index)
-        return mi.Point2f(*(float(v) for v in self.pairs[set_index, index]))
+        return self.pairs.entry(mi.Point2f, set_index, index)
 
     def single(self, set_index, index):
         """Sample ``index`` of 1D set ``set_index`` as an ``mi.Float``."""
-        if dr.is_jit_v(mi.Float):
-            return dr.gather(mi.Float, self.singles, set_index * self.n + index)
-        return float(self.singles[set_index, index])
+        return self.singles.first(mi.Float, set_index, index)
 
 
 def _wrap(d, count: int, first: int):
@@ -95,14 +86,39 @@ def _wrap(d, count: int, first: int):
 class EliminationSamplerBase(LaneSampler):
     """Methods of the sampler; :func:`sampler_class` puts them on a subclass of the variant's
     ``mi.Sampler`` (seeding, counters and copies: :class:`~sampler.mitsuba.lanes.LaneSampler`).
+    Parameters, from XML or a dict:
 
-    Parameters (from XML or a dict):
+    .. list-table::
+       :header-rows: 1
 
-    ``sample_count`` (int, 64): samples per pixel; a power of two, other values are rounded up
-    with a warning. ``seed`` (int, 0): selects the set family (the render seed given to
-    ``mi.render`` only re-randomizes). ``ordered`` (bool, true): progressive order, else a random
-    per-pixel order of the same sets. ``mode`` (``union2d`` | ``joint``). ``ratio`` (float,
-    :data:`sampler.mitsuba.sets.DEFAULT_RATIO`): candidates per sample M/N used for elimination.
+       * - Parameter
+         - Type
+         - Default
+         - Description
+       * - ``sample_count``
+         - integer
+         - 64
+         - Samples per pixel, a power of two (other values are rounded
+           up with a warning).
+       * - ``seed``
+         - integer
+         - 0
+         - Selects the set family; the render seed given to ``mi.render``
+           only re-randomizes.
+       * - ``ordered``
+         - boolean
+         - true
+         - Progressive order; false: a random per-pixel order of the
+           same sets (the paper's control).
+       * - ``mode``
+         - string
+         - ``union2d``
+         - ``union2d`` (independent 2D sets) or ``joint`` (pixel,
+           lens and light as one 6D set).
+       * - ``ratio``
+         - float
+         - :data:`~sampler.mitsuba.sets.DEFAULT_RATIO`
+         - Candidates per sample M/N of the elimination, > 1.
     """
 
     NAME = NAME
@@ -143,7 +159,7 @@ class EliminationSamplerBase(LaneSampler):
         """Sample of 1D set ``d``, scrambled per pixel."""
         t = self._tables
         h = hash32(self.m_key ^ hash32(d ^ _TAG_1D))
-        value = t.single(_wrap(d, t.singles_count, 0), self._index(h))
+        value = t.single(_wrap(d, t.singles.rows, 0), self._index(h))
         return toroidal(value, unit(h))
 
     def _sample_2d(self, d):
@@ -155,20 +171,15 @@ class EliminationSamplerBase(LaneSampler):
             group_hash = hash32(self.m_key ^ hash32(group ^ _TAG_GROUP))
         else:
             group_hash = h
-        p = t.pair(_wrap(d, t.pairs_count, t.joint), self._index(group_hash))
+        p = t.pair(_wrap(d, t.pairs.rows, t.joint), self._index(group_hash))
         return mi.Point2f(toroidal(p.x, unit(h)), toroidal(p.y, unit(hash32(h ^ _TAG_Y))))
-
-
-_table_cache: dict[tuple, _Tables] = {}
 
 
 def _tables(n: int, seed: int, mode: str, ratio: float) -> _Tables:
     """The device tables of one set family, uploaded once per variant and shared by every
     sampler (and every clone and fork) that serves it."""
-    key = (mi.variant(), n, seed, mode, ratio)
-    if key not in _table_cache:
-        _table_cache[key] = _Tables(sets.load(n, seed=seed, mode=mode, ratio=ratio))
-    return _table_cache[key]
+    return device_table((NAME, n, seed, mode, ratio),
+                        lambda: _Tables(sets.load(n, seed=seed, mode=mode, ratio=ratio)))
 
 
 def sampler_class() -> type:

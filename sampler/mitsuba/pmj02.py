@@ -30,9 +30,7 @@ power-of-two prefix as well).
 A sample number ``i >= N`` is sample ``i mod N`` of epoch ``i // N``, an independent
 randomization of the same tables. Samples are 24-bit fractions in ``[0, 1 - 2^-24]``.
 
-Parameters: ``sample_count`` (int, 64: a power of two, other values are rounded up with a
-warning; the tables hold that many samples) and ``seed`` (int, 0: selects the table family; the
-render seed given to ``mi.render`` only re-randomizes).
+Parameters: the table of the sampler class below.
 """
 
 from __future__ import annotations
@@ -45,6 +43,7 @@ from . import lanes, pmj02_tables
 from .lanes import LaneSampler
 from .scrambling import (block_permutation, dimension_hash, hash32, laine_karras,
                          reverse_bits_numpy, unit)
+from .tables import DeviceTable, device_table
 
 NAME = "pmj02"
 _TAG_SEED, _TAG_1D, _TAG_2D, _TAG_X, _TAG_Y = (
@@ -56,48 +55,51 @@ _TABLE_BITS = pmj02_tables.TABLES.bit_length() - 1
 
 
 class _Tables:
-    """The family's sequences as one flat backend array, in digit order (bits reversed, ready
-    for the scramble). Dr.Jit does not traverse plain objects, so the tables stay out of loop
-    state."""
+    """The family's sequences as a device table (:mod:`sampler.mitsuba.tables`) in digit
+    order (bits reversed, ready for the scramble)."""
 
     def __init__(self, family: pmj02_tables.TableFamily):
         self.family = family
         self.n = family.sample_count
         self.bits = self.n.bit_length() - 1
-        digits = reverse_bits_numpy(family.points)
-        if dr.is_jit_v(mi.Float):
-            self.points = mi.UInt32(digits.ravel())
-            dr.eval(self.points)
-        else:
-            self.points = digits
+        self.points = DeviceTable(reverse_bits_numpy(family.points), mi.UInt32)
 
     def point(self, table, index):
-        """Point ``index`` of sequence ``table`` in digit order (``mi.Vector2u`` / two ints)."""
-        if dr.is_jit_v(mi.Float):
-            return dr.gather(mi.Vector2u, self.points, table * self.n + index)
-        x, y = self.points[table, index]
-        return mi.Vector2u(int(x), int(y))
+        """Point ``index`` of sequence ``table`` in digit order (``mi.Vector2u``)."""
+        return self.points.entry(mi.Vector2u, table, index)
 
     def x(self, table, index):
-        """The x coordinate alone (one gather instead of two)."""
-        if dr.is_jit_v(mi.Float):
-            return dr.gather(mi.UInt32, self.points, (table * self.n + index) * 2)
-        return int(self.points[table, index, 0])
-
-
-_table_cache: dict[tuple, _Tables] = {}
+        """The x coordinate alone."""
+        return self.points.first(mi.UInt32, table, index)
 
 
 def _tables(n: int, seed: int) -> _Tables:
     """The device tables of one family, uploaded once per variant and shared."""
-    key = (mi.variant(), n, seed)
-    if key not in _table_cache:
-        _table_cache[key] = _Tables(pmj02_tables.load(n, seed=seed))
-    return _table_cache[key]
+    return device_table((NAME, n, seed), lambda: _Tables(pmj02_tables.load(n, seed=seed)))
 
 
 class Pmj02SamplerBase(LaneSampler):
-    """Methods of the ``pmj02`` sampler (see the module docstring)."""
+    """Methods of the ``pmj02`` sampler (see the module docstring).
+
+    .. list-table::
+       :header-rows: 1
+
+       * - Parameter
+         - Type
+         - Default
+         - Description
+       * - ``sample_count``
+         - integer
+         - 64
+         - Samples per pixel, a power of two (other values are rounded up with a
+           warning), at most :data:`~sampler.mitsuba.pmj02_tables.MAX_COUNT`; the tables hold
+           that many samples.
+       * - ``seed``
+         - integer
+         - 0
+         - Selects the table family; the render seed given to ``mi.render``
+           only re-randomizes.
+    """
 
     NAME = NAME
     LABEL = "Pmj02Sampler"

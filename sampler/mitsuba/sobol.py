@@ -30,8 +30,7 @@ Samples are 24-bit fractions (``[0, 1 - 2^-24]``), exact as floats. Sample numbe
 wrapped at ``sample_count``: the sequence continues with the same property up to ``2^32``
 samples per pixel, so ``sample_count`` only sets ``mi.render``'s lane layout.
 
-Parameters: ``sample_count`` (int, 64: a power of two, other values are rounded up with a
-warning) and ``seed`` (int, 0: mixed into every pixel key, besides the render seed).
+Parameters: the table of the sampler class below.
 """
 
 from __future__ import annotations
@@ -74,7 +73,25 @@ def _salt(seed: int) -> int:
 
 
 class SobolSamplerBase(LaneSampler):
-    """Methods of the ``sobol`` sampler (see the module docstring)."""
+    """Methods of the ``sobol`` sampler (see the module docstring).
+
+    .. list-table::
+       :header-rows: 1
+
+       * - Parameter
+         - Type
+         - Default
+         - Description
+       * - ``sample_count``
+         - integer
+         - 64
+         - Samples per pixel, a power of two (other values are rounded up with a
+           warning); it sets ``mi.render``'s lane layout, the sequence goes on past it.
+       * - ``seed``
+         - integer
+         - 0
+         - Mixed into every pixel key, besides the render seed.
+    """
 
     NAME = NAME
     LABEL = "SobolSampler"
