@@ -11,7 +11,7 @@ paper) through these functions, never in fixed text, so the sentence flips when 
   that reaches a target wins against one that does not; when neither does, it is undecided.
 - :func:`agrees`: a value of ours against a published one, ``|value - expected| <= tolerance``
   (absolute, in the value's units), and :func:`claim`: a published observation with the
-  criterion that checks it, for what used to be fixed "as in the paper" statements.
+  criterion that checks it, so that "as in the paper" is a checked statement, not a fixed one.
 """
 
 from __future__ import annotations
