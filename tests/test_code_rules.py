@@ -190,3 +190,27 @@ def test_no_measurements_in_comments_or_docstrings(path):
     hits = [f"{name(path)}:{line}: {text.strip()}" for line, text in texts(path)
             if TIMING.search(text)]
     assert not hits, "measurements belong in docs/, not in code:\n" + "\n".join(hits)
+
+
+def test_long_modules_are_real_exceptions():
+    """An exception for a module that is gone or back under the limit is stale."""
+    stale = [path for path in LONG_MODULES
+             if not (ROOT / path).exists()
+             or len((ROOT / path).read_text().splitlines()) <= MAX_MODULE_LINES]
+    assert not stale, f"stale LONG_MODULES entries: {stale}"
+
+
+@pytest.mark.parametrize("text", [
+    "0.21 s before, 0.17 s after", "takes 12 ms", "3 us a call", "40 ns per pair", "0.5 s.",
+    "3x faster", "2.5 x slower", "20% less time", "after: 3 ms", "2.5x speedup",
+    "measured on a quiet machine"])
+def test_timing_pattern_catches(text):
+    assert TIMING.search(text)
+
+
+@pytest.mark.parametrize("text", [
+    "2 x 2 pixels", "64 spp", "2**16 bins", "the first 8 levels after the pilot", "4 sets",
+    "the equal-error speedup", "the 2x experiment", "1 / 1.05 from a tie", "at most 2 s-curves",
+    "before the first 8 samples"])
+def test_timing_pattern_passes(text):
+    assert not TIMING.search(text)
