@@ -12,6 +12,10 @@ from . import llvm
 
 llvm.configure()  # before anything can start Dr.Jit's LLVM backend
 
+from . import kernel_cache  # noqa: E402
+
+kernel_cache.refresh()  # before any kernel is loaded from numba's cache
+
 from .elimination import eliminate  # noqa: E402
 from .weights import r_max  # noqa: E402
 from .stats import power_spectrum, rho  # noqa: E402

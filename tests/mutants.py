@@ -67,6 +67,8 @@ LOOP = """        seen.add(id(exc))
         exc = exc.__cause__ or exc.__context__
 """
 
+KERNEL_CACHE = "tests/sampler/test_kernel_cache.py"
+
 MUTANTS = [
     Mutant("M1", "no reversal of a progressive stage's eliminations", "sampler/rounds_numba.py",
            "out[targets[t] + c] = members[order[count - 1 - c]]",
@@ -334,6 +336,12 @@ def _copy(exc):
            "chain of ``__cause__`` / ``__context__``)",
            "chain of ``__cause__`` / ``__context__``; 3x faster than a traceback walk)",
            (f"{RULES}::test_no_measurements_in_comments_or_docstrings{RULED_ID}",)),
+    Mutant("M97", "kernel-cache digest blind to a module's contents", "sampler/kernel_cache.py",
+           'digest.update(path.read_bytes() + b"\\0")', 'digest.update(b"\\0")',
+           (f"{KERNEL_CACHE}::test_caches_stay_while_sources_stay_and_go_when_one_changes",)),
+    Mutant("M98", "kernel caches emptied at every import", "sampler/kernel_cache.py",
+           "if stamp.is_file() and stamp.read_text() == digest:", "if False:",
+           (f"{KERNEL_CACHE}::test_caches_stay_while_sources_stay_and_go_when_one_changes",)),
 ]
 
 
