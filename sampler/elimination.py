@@ -20,7 +20,7 @@ module produces exactly the same samples in exactly the same order, in rounds:
 
 Many sets (a (K, M, D) call with the default weight) run one set per thread, each whole
 elimination in cache. Negative pair weights (a custom ``weight`` such as magenta noise) break
-the monotonicity, and keys that would not fit int64 (:func:`keys_fit`: only for absurd
+the monotonicity, and keys that would not fit int64 (:func:`sampler.keys.keys_fit`: only for absurd
 neighbour counts) cannot be packed; such stages run the sequential reference. With
 ``backend="llvm"`` or ``"cuda"`` the rounds run on Dr.Jit (:mod:`sampler.rounds_drjit`) on the
 numba-built graph, with the same result.
@@ -33,19 +33,14 @@ import functools
 import numpy as np
 
 from . import arguments, checks, reference
-from .neighbors import (compact_graph, max_degree, neighbor_graph, parallel_chunks, sort_chunks,
-                        squared_threshold)
-from .rounds_numba import (FLOOR_SHARE, compact_rounds, eliminate_sets, initial_keys, key_bits,
-                           keys_fit, removal_order, rounds, set_schedule)
-from .weights import (
-    WeightFunction,
-    d_min_default,
-    pair_weights,
-    quantization_scale,
-    quantize,
-    r_max,
-)
-
+from .floor import FLOOR_SHARE, compact_rounds
+from .keys import initial_keys, key_bits, keys_fit
+from .neighbors import compact_graph, max_degree, neighbor_graph, parallel_chunks, sort_chunks
+from .order import removal_order
+from .round_args import Weight, offset_graph
+from .rounds_numba import rounds
+from .schedule import eliminate_sets, place_stage, set_schedule, stage_schedule
+from .weights import WeightFunction, pair_weights, quantization_scale, quantize
 
 # Default weight on numba: from this many sets on, one thread per set, each set's whole
 # schedule in cache; a single set of at most _ONE_CALL_MAX samples runs in one serial call
@@ -121,127 +116,155 @@ def eliminate(
     ``2 r_min = d_max (1 - (n / M) ** gamma) beta``. Ties between equal weights go to the
     lower index (it is eliminated first).
     """
-    checks.choice("backend", backend, ("numba", "llvm", "cuda"))
-    if backend != "numba":
-        from .rounds_drjit import array_module  # drjit only when asked for
-
-        array_module(backend)  # fail early where the device is missing
+    stage = _stage_for(backend)
     args = arguments.elimination_arguments(points, n, progressive=progressive, tiling=tiling,
                                            bounds=bounds, alpha=alpha, beta=beta, gamma=gamma,
                                            d_max=d_max, dimensions=dimensions, weight=weight)
+    stages = stage_schedule(args.n, args.d_max, args.dim, args.progressive, args.d_min,
+                            args.alpha, _DEFAULT_SCALE)
     k_sets, m, _ = args.x.shape
     out = None
     if weight is None and backend == "numba" and (k_sets >= _PER_SET_MIN_SETS
                                                    or k_sets * m <= _ONE_CALL_MAX):
-        out = _compiled_schedule(args)
+        out = _compiled_schedule(args, stages)
     if out is None:
-        out = _stages(args, functools.partial(fast_stage, backend=backend))
+        out = _stages(args, stages, stage)
     return out if args.batched else out[0]
 
 
-def run_stages(points, n, *, stage, **options):
+def _stage_for(backend):
+    """The stage function of the rounds on ``backend`` (the contract of
+    :func:`sampler.reference.eliminate_stage`), where that backend can run."""
+    checks.choice("backend", backend, ("numba", "llvm", "cuda"))
+    if backend == "numba":
+        return _fast_stage
+    from .rounds_drjit import array_module, rounds as drjit_rounds  # drjit only when asked for
+
+    array_module(backend)  # fail early where the device is missing
+
+    def run(indptr, nbr, q, perm, s, count, bits, symmetric):
+        return drjit_rounds(indptr, nbr, q, perm, s, count, bits, backend=backend)
+
+    return _graph_stage(run)
+
+
+def _run_stages(points, n, *, stage, **options):
     """Validate, then run the elimination stage(s) with ``stage`` and order the output."""
     args = arguments.elimination_arguments(points, n, **options)
-    out = _stages(args, stage)
+    stages = stage_schedule(args.n, args.d_max, args.dim, args.progressive, args.d_min,
+                            args.alpha, _DEFAULT_SCALE)
+    out = _stages(args, stages, stage)
     return out if args.batched else out[0]
 
 
-def stage_schedule(n: int, d_max: float, dim: int, progressive: bool):
-    """Per stage, the number of samples kept and ``d_max``: ``n`` with ``d_max``, then, when
-    progressive, halvings ``s -> s // 2`` while ``s >= 3`` with ``d_max * 2 ** (1 / dim)``."""
-    targets, d_maxs = [n], [d_max]
-    while progressive and targets[-1] >= 3:
-        targets.append(targets[-1] // 2)
-        d_maxs.append(d_maxs[-1] * 2.0 ** (1.0 / dim))
-    return targets, d_maxs
-
-
-def _compiled_schedule(args):
+def _compiled_schedule(args, stages):
     """Every stage of every set in one compiled call (default weight, numba), or None where
     some stage's keys would not fit int64."""
-    targets, d_maxs = stage_schedule(args.n, args.d_max, args.dim, args.progressive)
     x = np.ascontiguousarray(args.x)
     extent = args.hi - args.lo
-    schedule = (np.array(targets, np.int64), np.array(d_maxs),
-                np.array([squared_threshold(d) for d in d_maxs]), args.d_min, args.alpha,
-                _DEFAULT_SCALE, args.tiling, args.lo, extent)
     if x.shape[0] == 1:
         out = np.empty((1, args.n), np.int64)
-        return out if set_schedule(x[0], *schedule, out[0]) else None
-    out, fit = eliminate_sets(x, *schedule)
+        return out if set_schedule(x[0], stages, args.lo, extent, args.tiling, out[0]) else None
+    out, fit = eliminate_sets(x, stages, args.lo, extent, args.tiling)
     return out if fit else None
 
 
-def _stages(args, stage):
-    """Run the elimination stage(s) of checked arguments with ``stage``; (K, n) output."""
+def _stages(args, stages, stage):
+    """Run the :data:`~sampler.schedule.Stages` of checked arguments with ``stage``, in the
+    output order of :func:`~sampler.schedule.place_stage`; (K, n) output."""
     x, lo, extent = args.x, args.lo, args.hi - args.lo
     k_sets, m, _ = x.shape
-    members = np.broadcast_to(np.arange(m), (k_sets, m))
+    members = np.tile(np.arange(m), (k_sets, 1))
     offsets = (np.arange(k_sets) * m)[:, None]
-    later_stages = []
-    for target, d_max in zip(*stage_schedule(args.n, args.d_max, args.dim, args.progressive)):
+    out = np.empty((k_sets, args.n), np.int64)
+    for target, d_max in zip(stages.targets.tolist(), stages.d_maxs.tolist()):
         # The first stage sees every sample: no copies of large inputs.
         first = members.shape[1] == m
         coords = x if first else np.take_along_axis(x, members[:, :, None], axis=1)
         ids = members if first and k_sets == 1 else members + offsets
-        eliminated, survivors = stage(coords, ids, target, d_max, args.d_min, args.alpha,
+        eliminated, survivors = stage(coords, ids, target, d_max, stages.d_min, stages.alpha,
                                       args.tiling, lo, extent, args.weight)
         del coords, ids
-        if members.shape[1] != m:
-            later_stages.append(np.take_along_axis(members, eliminated[:, ::-1], axis=1))
-        members = np.take_along_axis(members, survivors, axis=1)
-    return np.concatenate([members] + later_stages[::-1], axis=1).astype(np.int64)
+        members = place_stage(members, eliminated, survivors, out)
+    out[:, :members.shape[1]] = members
+    return out
 
 
-def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, weight, *,
-               backend="numba"):
-    """One stage on K sets at once, by parallel rounds; same contract as the reference's.
+def _grid_box(x, tiling, lo, extent):
+    """The box of a stage's grid: the domain when tiling, else a box holding the samples."""
+    if tiling:
+        return lo, extent
+    return x.min(axis=0), np.ptp(x, axis=0)
 
-    ``backend`` runs the rounds in numba or in Dr.Jit (``"llvm"``, ``"cuda"``)."""
-    k_sets, s, dim = coords.shape
-    x = coords.reshape(k_sets * s, dim)
-    if not tiling:  # the grid only needs a box holding the samples
-        lo, extent = x.min(axis=0), np.ptp(x, axis=0)
-    bits = key_bits(s)
-    if weight is None and backend == "numba":
-        out = _compact_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent)
+
+def _fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, weight):
+    """One stage on K sets at once, by parallel rounds in numba; same contract as
+    :func:`sampler.reference.eliminate_stage`. The default weight runs on the compact graph
+    where it applies."""
+    if weight is None:
+        k_sets, s, dim = coords.shape
+        box_lo, box = _grid_box(coords.reshape(k_sets * s, dim), tiling, lo, extent)
+        out = _compact_stage(coords, ids, target, d_max, d_min, alpha, tiling, box_lo, box)
         if out is not None:
             return out
-    if weight is None:
-        perm, indptr, nbr, q, _ = neighbor_graph(
-            x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
-            scale=np.full(k_sets, quantization_scale(1.0)))  # the default weight's bound
-    else:
-        perm, indptr, nbr, _, dist = neighbor_graph(x, s, lo, extent, tiling, d_max,
-                                                    default=False)
-        rows = np.repeat(np.arange(k_sets * s), np.diff(indptr))
-        flat_ids = ids.ravel()[perm]
-        w = pair_weights(weight, dist, flat_ids[rows], flat_ids[nbr], d_max)
-        if np.any(w < 0):
+    return _numba_graph_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent,
+                              weight)
+
+
+def _numba_rounds(indptr, nbr, q, perm, s, count, bits, symmetric):
+    """:func:`~sampler.rounds_numba.rounds` on a stored graph; ``symmetric``: ``q`` is its own
+    transpose (the default weight)."""
+    q_transposed = q if symmetric else q[_reverse_edges(indptr, nbr)]
+    return rounds(indptr, nbr, q, q_transposed, perm, s, count, bits, parallel_chunks())
+
+
+def _graph_stage(run_rounds):
+    """The stage function (the contract of :func:`sampler.reference.eliminate_stage`) of the
+    rounds ``run_rounds(indptr, nbr, q, perm, s, count, bits, symmetric)`` on the stored
+    neighbour graph with quantized weights (any weight function)."""
+
+    def stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, weight):
+        k_sets, s, dim = coords.shape
+        x = coords.reshape(k_sets * s, dim)
+        lo, extent = _grid_box(x, tiling, lo, extent)
+        if weight is None:
+            perm, indptr, nbr, q, _ = neighbor_graph(
+                x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
+                scale=np.full(k_sets, _DEFAULT_SCALE))
+        else:
+            perm, indptr, nbr, _, dist = neighbor_graph(x, s, lo, extent, tiling, d_max,
+                                                        default=False)
+            rows = np.repeat(np.arange(k_sets * s), np.diff(indptr))
+            flat_ids = ids.ravel()[perm]
+            w = pair_weights(weight, dist, flat_ids[rows], flat_ids[nbr], d_max)
+            if np.any(w < 0):
+                return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha,
+                                                 tiling, lo, extent, weight)
+            q = _quantized(w, perm[rows] // s, k_sets)
+            del rows, w, dist
+        bits = key_bits(s)
+        if not keys_fit(max_degree(indptr), bits):
             return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling,
                                              lo, extent, weight)
-        set_of_pair = perm[rows] // s
-        max_abs = np.zeros(k_sets)
-        np.maximum.at(max_abs, set_of_pair, np.abs(w))
-        q = quantize(w, quantization_scale(max_abs)[set_of_pair])
-        del set_of_pair, w, dist
-    if not keys_fit(max_degree(indptr), s):
-        return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo,
-                                         extent, weight)
-    key = np.empty(k_sets * s, np.int64)
-    if backend == "numba":
-        q_transposed = q if weight is None else q[_reverse_edges(indptr, nbr)]  # default: symmetric
-        key[perm] = rounds(indptr, nbr, q, q_transposed, perm, s, s - target, bits,
-                            parallel_chunks())
-    else:
-        from .rounds_drjit import rounds as drjit_rounds
+        key = np.empty(k_sets * s, np.int64)
+        key[perm] = run_rounds(indptr, nbr, q, perm, s, s - target, bits, weight is None)
+        return _sequential_order(key, k_sets, s, s - target)
 
-        key[perm] = drjit_rounds(indptr, nbr, q, perm, s, s - target, bits, backend=backend)
-    return _sequential_order(key, k_sets, s, s - target)
+    return stage
+
+
+_numba_graph_stage = _graph_stage(_numba_rounds)
+
+
+def _quantized(w, set_of_pair, k_sets):
+    """Pair weights ``w`` quantized with the scale of their set's largest ``|w|``."""
+    max_abs = np.zeros(k_sets)
+    np.maximum.at(max_abs, set_of_pair, np.abs(w))
+    return quantize(w, quantization_scale(max_abs)[set_of_pair])
 
 
 def _compact_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent):
-    """:func:`fast_stage` on the default weight's compact grid graph (no stored weights:
+    """:func:`_fast_stage` on the default weight's compact grid graph (no stored weights:
     a quarter of the memory per edge), in numba; None where the grid does not apply. Each
     array goes as soon as it is no longer needed: this is the path of the largest sets."""
     k_sets, s, dim = coords.shape
@@ -251,16 +274,16 @@ def _compact_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent)
         return None
     perm, indptr, nbr, wsum, xt = compact
     del compact
-    if not keys_fit(max_degree(indptr), s):
+    bits = key_bits(s)
+    if not keys_fit(max_degree(indptr), bits):
         return reference.eliminate_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo,
                                          extent, None)
-    bits = key_bits(s)
     key = initial_keys(wsum, perm, s, bits)
     del perm, wsum
-    compact_rounds(key, indptr, nbr, np.empty(0, np.int32), s, xt, extent, tiling, d_max, d_min,
-                   alpha, float(quantization_scale(1.0)), s, s - target, bits, parallel_chunks(),
-                   FLOOR_SHARE)
-    del indptr, nbr, xt
+    graph = offset_graph(indptr, nbr, s, xt, extent, tiling)
+    compact_rounds(key, graph, Weight(d_max, d_min, alpha, _DEFAULT_SCALE), s - target, bits,
+                   parallel_chunks(), FLOOR_SHARE)
+    del graph, indptr, nbr, xt
     return removal_order(key, s, s - target, bits, sort_chunks())
 
 

@@ -12,8 +12,8 @@ edges (ordered neighbour pairs) of the CSR graph:
   pulls the contributions of its just-removed neighbours: ``w_r -= sum q_e`` over its edges
   to them (``scatter_reduce(Add)`` on int64, exact in any order).
 
-Keys are the int64 ``w << bits | (s - 1 - m)`` of :func:`sampler.elimination.key_bits`, so
-this is the numba ``_rounds`` step for step and returns the same removal keys. Scalars are
+Keys are the int64 ``w << bits | (s - 1 - m)`` of :func:`sampler.keys.key_bits`, so this is
+the numba ``rounds_on_keys`` step for step and returns the same removal keys. Scalars are
 opaque and state lives in arrays, so a round's kernels compile once and are reused by every
 later round (and call); the only host synchronisation is one read of the stop flag a round.
 """

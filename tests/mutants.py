@@ -60,9 +60,9 @@ FIGURES = "tests/render/experiments/test_figures.py"
 CRITERIA = "tests/render/experiments/test_figure_notes.py::test_each_criterion_sits_where_it_says"
 
 MUTANTS = [
-    Mutant("M1", "no reversal of a progressive stage's eliminations", "sampler/rounds_numba.py",
-           "out[targets[t] + c] = members[order[count - 1 - c]]",
-           "out[targets[t] + c] = members[order[c]]",
+    Mutant("M1", "no reversal of a progressive stage's eliminations", "sampler/schedule.py",
+           "out[k, target + c] = members[k, eliminated[k, count - 1 - c]]",
+           "out[k, target + c] = members[k, eliminated[k, c]]",
            (f"{ORACLE}::test_each_stage_is_its_eliminations_reversed",
             f"{ORACLE}::test_progressive_prefixes_are_poisson_disk_sets")),
     Mutant("M2", "stop rule err * err >= threshold", "render/adaptive.py",
@@ -70,8 +70,10 @@ MUTANTS = [
            (f"{THRESHOLD}::test_a_pixel_goes_on_exactly_when_its_estimate_reaches_the_threshold",)),
     Mutant("M3", "progressive d_max grows by 2**(1/D), not 2**(1/dimensions)",
            "sampler/elimination.py",
-           "targets, d_maxs = stage_schedule(args.n, args.d_max, args.dim, args.progressive)",
-           "targets, d_maxs = stage_schedule(args.n, args.d_max, args.x.shape[2], args.progressive)",
+           "stages = stage_schedule(args.n, args.d_max, args.dim, args.progressive, args.d_min,\n"
+           "                            args.alpha, _DEFAULT_SCALE)\n    k_sets",
+           "stages = stage_schedule(args.n, args.d_max, args.x.shape[2], args.progressive,\n"
+           "                            args.d_min, args.alpha, _DEFAULT_SCALE)\n    k_sets",
            (f"{ORACLE}::test_dimensions_with_progressive",)),
     Mutant("M4", "box period hi instead of hi - lo (offset boxes)", "sampler/elimination.py",
            "    extent = args.hi - args.lo\n", "    extent = args.hi\n",
@@ -81,19 +83,19 @@ MUTANTS = [
            "    extent = np.full_like(args.hi, np.max(args.hi - args.lo))\n",
            (f"{ORACLE}::test_anisotropic_box_from_the_origin",)),
     Mutant("M6", "negative weights select the first n points", "sampler/elimination.py",
-           "        if np.any(w < 0):\n            return reference.eliminate_stage(",
-           "        if np.any(w < 0):\n"
-           "            return (np.tile(np.arange(s - 1, target - 1, -1), (k_sets, 1)),\n"
-           "                    np.tile(np.arange(target), (k_sets, 1)))\n"
-           "            return reference.eliminate_stage(",
+           "            if np.any(w < 0):\n                return reference.eliminate_stage(",
+           "            if np.any(w < 0):\n"
+           "                return (np.tile(np.arange(s - 1, target - 1, -1), (k_sets, 1)),\n"
+           "                        np.tile(np.arange(target), (k_sets, 1)))\n"
+           "                return reference.eliminate_stage(",
            (f"{WEIGHTS}::test_magenta_noise_clusters_with_low_frequency_power",)),
     Mutant("M7", "negative weights select random points", "sampler/elimination.py",
-           "        if np.any(w < 0):\n            return reference.eliminate_stage(",
-           "        if np.any(w < 0):\n"
-           "            e = np.stack([np.random.default_rng(k).permutation(s)\n"
-           "                          for k in range(k_sets)])\n"
-           "            return e[:, :s - target], np.sort(e[:, s - target:], axis=1)\n"
-           "            return reference.eliminate_stage(",
+           "            if np.any(w < 0):\n                return reference.eliminate_stage(",
+           "            if np.any(w < 0):\n"
+           "                e = np.stack([np.random.default_rng(k).permutation(s)\n"
+           "                              for k in range(k_sets)])\n"
+           "                return e[:, :s - target], np.sort(e[:, s - target:], axis=1)\n"
+           "                return reference.eliminate_stage(",
            (f"{WEIGHTS}::test_magenta_noise_clusters_with_low_frequency_power",)),
     Mutant("M8", "weight protocol: receiver and contributor swapped", "sampler/elimination.py",
            "pair_weights(weight, dist, flat_ids[rows], flat_ids[nbr], d_max)",
@@ -127,7 +129,8 @@ MUTANTS = [
            "return d_max * (1.0 - (n / m) ** gamma) * beta * 0.5", (PROPERTY,)),
     Mutant("M16", "keys that do not fit int64 are not sent to the reference",
            "sampler/elimination.py",
-           "if not keys_fit(int(np.diff(indptr).max(initial=0)), s):", "if False:",
+           "        bits = key_bits(s)\n        if not keys_fit(max_degree(indptr), bits):\n",
+           "        bits = key_bits(s)\n        if False:\n",
            ("tests/sampler/test_fallbacks.py::test_keys_that_do_not_fit_int64_run_the_reference",)),
     Mutant("M17", "sets whose keys do not fit are not sent to the stage path",
            "sampler/elimination.py", "    return out if fit else None", "    return out",

@@ -142,7 +142,8 @@ def cache_dir() -> Path:
 #: the Dr.Jit backend (not used for the sets) are not in it, so editing them keeps the cache.
 FINGERPRINT_SOURCES = (
     "mitsuba/sets.py", "elimination.py", "arguments.py", "rounds_numba.py", "neighbors.py",
-    "neighbors_tree.py",
+    "neighbors_tree.py", "keys.py", "round_args.py", "maxima.py", "floor.py", "order.py",
+    "sequential.py", "schedule.py",
     "weights.py", "checks.py", "stats.py", "reference.py", "mitsuba/cache.py",
 )
 

@@ -110,26 +110,29 @@ def test_parallel_push_is_the_serial_push(tiling):
     """The push by row blocks of alternating parity (used from 32768 removed samples on, too
     many for a reference run) subtracts exactly what the serial push does, in two sets.
     Catches blocks that skip or repeat removed samples, or split a set at the wrong rows."""
-    from sampler import rounds_numba
+    from sampler import keys, maxima, round_args
 
     set_size, k_sets = 15000, 2
     points = np.random.default_rng(3).random((k_sets * set_size, 2))
     _, (perm, indptr, nbr, wsum, xt), weight_args = _graphs(points, set_size, tiling, 2)
-    bits = rounds_numba.key_bits(set_size)
-    key = rounds_numba.initial_keys(wsum, perm, set_size, bits)
+    bits = keys.key_bits(set_size)
+    key = keys.initial_keys(wsum, perm, set_size, bits)
     rows, decoded = _decoded(indptr, nbr, set_size)
     best = np.full(len(key), -1)
     np.maximum.at(best, rows, key[decoded])
     fresh = np.flatnonzero(key > best).astype(np.int32)  # local maxima: pairwise non-adjacent
-    parts = rounds_numba._push_parts(indptr, nbr, set_size)
+    extent, tiling, *weight = weight_args
+    graph = round_args.offset_graph(indptr, nbr, set_size, xt, extent, tiling)
+    parts = maxima.push_parts(graph)
     assert parts >= 4 and len(fresh) > 500
     done = np.zeros(k_sets, np.bool_)
     serial, parallel = key.copy(), key.copy()
     floor = np.zeros(k_sets, np.int64)
-    rounds_numba._push(fresh, 0, len(fresh), indptr, nbr, np.empty(0, np.int32), set_size, xt,
-                       *weight_args, set_size, bits, serial, done, floor)
-    rounds_numba._push_parallel(fresh, parts, indptr, nbr, np.empty(0, np.int32), set_size, xt,
-                                *weight_args, set_size, bits, parallel, done, floor)
+    blocker = np.full(len(key), -1, np.int32)
+    maxima._push(fresh, 0, len(fresh), graph, round_args.Weight(*weight),
+                 round_args.State(serial, blocker, floor, done, set_size, bits))
+    maxima._push_parallel(fresh, parts, graph, round_args.Weight(*weight),
+                          round_args.State(parallel, blocker, floor, done, set_size, bits))
     assert np.any(serial != key)
     np.testing.assert_array_equal(parallel, serial)
 
@@ -143,23 +146,23 @@ def test_floor_keeps_the_order(dim, set_size, n, tiling):
     floor far above T (every set thaws, repeatedly) give the same eliminated samples in the
     same order, two sets at once. Catches a thaw that keeps the frozen keys' stale values or
     activates removed samples, a frozen key that is removed, and a floor that is never set."""
-    from sampler import rounds_numba
+    from sampler import floor, keys, order, round_args
 
     k_sets = 2
     points = np.random.default_rng(dim + n).random((k_sets * set_size, dim))
     lo, extent, d_max, d_min, scale = _parameters(points, set_size, n, tiling)
     perm, indptr, nbr, wsum, xt = neighbors.compact_graph(points, set_size, lo, extent, tiling,
                                                           d_max, d_min, 8.0, scale)
-    bits = rounds_numba.key_bits(set_size)
-    start = rounds_numba.initial_keys(wsum, perm, set_size, bits)
+    bits = keys.key_bits(set_size)
+    start = keys.initial_keys(wsum, perm, set_size, bits)
     count = set_size - n
+    graph = round_args.offset_graph(indptr, nbr, set_size, xt, extent, tiling)
+    weight = round_args.Weight(d_max, d_min, 8.0, scale)
     orders, removed = [], []
-    for share in (0.0, rounds_numba.FLOOR_SHARE, 1e3):
+    for share in (0.0, floor.FLOOR_SHARE, 1e3):
         key = start.copy()
-        rounds_numba.compact_rounds(key, indptr, nbr, np.empty(0, np.int32), set_size, xt, extent,
-                                    tiling, d_max, d_min, 8.0, scale, set_size, count, bits, 0,
-                                    share)
-        orders.append(rounds_numba.removal_order(key, set_size, count, bits, 2))
+        floor.compact_rounds(key, graph, weight, count, bits, 0, share)
+        orders.append(order.removal_order(key, set_size, count, bits, 2))
         removed.append(np.count_nonzero(key >= 0))
     for eliminated, survivors in orders[1:]:
         np.testing.assert_array_equal(eliminated, orders[0][0])
@@ -172,10 +175,10 @@ def test_removal_order_sorts_the_keys():
     decreasing order, read as positions, then the rest ascending, for keys of every size
     up to 2**62 and unremoved rows (-1). Catches a digit pass that drops bits, stops before
     the largest key's top digit, or is not stable."""
-    from sampler import rounds_numba
+    from sampler import keys, order
 
     set_size, count, k_sets = 5000, 3000, 2
-    bits = rounds_numba.key_bits(set_size)
+    bits = keys.key_bits(set_size)
     rng = np.random.default_rng(11)
     key = np.full(k_sets * set_size, -1, np.int64)
     expected = []
@@ -185,7 +188,7 @@ def test_removal_order_sorts_the_keys():
         weights[:5] = 0
         key[k * set_size + removed] = (weights << bits) | (set_size - 1 - removed)
         expected.append(removed[np.argsort(-key[k * set_size + removed])][:count])
-    eliminated, survivors = rounds_numba.removal_order(key, set_size, count, bits, 3)
+    eliminated, survivors = order.removal_order(key, set_size, count, bits, 3)
     np.testing.assert_array_equal(eliminated, np.array(expected))
     for k in range(k_sets):
         np.testing.assert_array_equal(survivors[k], np.setdiff1d(np.arange(set_size), expected[k]))
@@ -222,20 +225,20 @@ def test_parallel_digit_pass_is_stable(chunks):
     for 5000 keys), as the serial pass does; the parallel sort of 70000 keys (above the size
     from which it runs) is ``np.sort``. Catches chunks scattered out of order or reversed,
     whose sort is then wrong."""
-    from sampler import rounds_numba
+    from sampler import order
 
     rng = np.random.default_rng(9)
-    source = rng.integers(0, 2**40, 5000) << rounds_numba._DIGIT_BITS | rng.integers(0, 4, 5000)
-    expected = source[np.argsort(source & ((1 << rounds_numba._DIGIT_BITS) - 1), kind="stable")]
-    for passed, rows in ((rounds_numba._digit_pass_parallel, chunks),
-                         (rounds_numba._digit_pass, 1)):
+    source = rng.integers(0, 2**40, 5000) << order._DIGIT_BITS | rng.integers(0, 4, 5000)
+    expected = source[np.argsort(source & ((1 << order._DIGIT_BITS) - 1), kind="stable")]
+    for passed, rows in ((order._digit_pass_parallel, chunks),
+                         (order._digit_pass, 1)):
         target = np.empty_like(source)
-        passed(source, target, 0, np.empty((rows, 1 << rounds_numba._DIGIT_BITS), np.int64))
+        passed(source, target, 0, np.empty((rows, 1 << order._DIGIT_BITS), np.int64))
         np.testing.assert_array_equal(target, expected)
     keys = rng.integers(0, 2 ** rng.integers(1, 62, 70000), dtype=np.int64)
-    assert len(keys) >= rounds_numba._PARALLEL_SORT_MIN
+    assert len(keys) >= order._PARALLEL_SORT_MIN
     expected = np.sort(keys)
-    np.testing.assert_array_equal(rounds_numba._sorted_keys(keys, chunks), expected)
+    np.testing.assert_array_equal(order._sorted_keys(keys, chunks), expected)
 
 
 @pytest.mark.parametrize("share", [0.0, 0.75])
@@ -245,21 +248,21 @@ def test_parallel_rounds_are_the_serial_rounds(share):
     of the serial rounds, in two sets of 60000 (7 chunks: boundaries anywhere). Catches a
     chunk's run of fresh, active or pending samples lost or moved out of order, and counts of
     a chunk left out of the stop test."""
-    from sampler import rounds_numba
+    from sampler import floor, keys, round_args
 
     set_size, k_sets, n = 60000, 2, 20000
     points = np.random.default_rng(4).random((k_sets * set_size, 2))
     lo, extent, d_max, d_min, scale = _parameters(points, set_size, n, True)
     perm, indptr, nbr, wsum, xt = neighbors.compact_graph(points, set_size, lo, extent, True,
                                                           d_max, d_min, 8.0, scale)
-    bits = rounds_numba.key_bits(set_size)
-    start = rounds_numba.initial_keys(wsum, perm, set_size, bits)
+    bits = keys.key_bits(set_size)
+    start = keys.initial_keys(wsum, perm, set_size, bits)
+    graph = round_args.offset_graph(indptr, nbr, set_size, xt, extent, True)
+    weight = round_args.Weight(d_max, d_min, 8.0, scale)
     removed = []
     for chunks in (0, 7):
         key = start.copy()
-        rounds_numba.compact_rounds(key, indptr, nbr, np.empty(0, np.int32), set_size, xt, extent,
-                                    True, d_max, d_min, 8.0, scale, set_size, set_size - n, bits,
-                                    chunks, share)
+        floor.compact_rounds(key, graph, weight, set_size - n, bits, chunks, share)
         removed.append(key)
     assert np.count_nonzero(removed[0] >= 0) > 2 * 32768
     np.testing.assert_array_equal(removed[1], removed[0])

@@ -48,7 +48,7 @@ def test_progressive_prefix_is_the_stage_survivor_set():
 def test_progressive_default_keeps_first_stage_r_min():
     """With weight limiting on, the prefix sets still nest and cover the selection, every
     halving multiplies d_max by 2**(1/D) and keeps the first stage's 2 r_min (Sec. 5.1)."""
-    from sampler.elimination import fast_stage, run_stages
+    from sampler.elimination import _fast_stage, _run_stages
 
     rng = np.random.default_rng(2)
     points = rng.random((500, 3))
@@ -56,9 +56,9 @@ def test_progressive_default_keeps_first_stage_r_min():
 
     def spy(coords, ids, target, d_max, d_min, *rest):
         calls.append((coords.shape[1], target, d_max, d_min))
-        return fast_stage(coords, ids, target, d_max, d_min, *rest)
+        return _fast_stage(coords, ids, target, d_max, d_min, *rest)
 
-    prog = run_stages(points, 100, progressive=True, stage=spy)
+    prog = _run_stages(points, 100, progressive=True, stage=spy)
     assert set(prog.tolist()) == set(sampler.eliminate(points, 100).tolist())
     assert len(set(prog.tolist())) == 100
     assert [(size, target) for size, target, _, _ in calls] == [
@@ -153,11 +153,11 @@ def test_density_adaptive_distance():
 
 def test_key_packing_limits():
     """Keys are w << bits | index; keys_fit guards int64 (else the sequential path runs)."""
-    from sampler.rounds_numba import key_bits, keys_fit
+    from sampler.keys import key_bits, keys_fit
 
     assert key_bits(320) == 9 and key_bits(2) == 1 and key_bits(3_000_000) == 22
-    assert keys_fit(100, 3_000_000) and not keys_fit(2**10, 3_000_000)
-    assert keys_fit(2**22, 320) and not keys_fit(2**23, 320)
+    assert keys_fit(100, key_bits(3_000_000)) and not keys_fit(2**10, key_bits(3_000_000))
+    assert keys_fit(2**22, key_bits(320)) and not keys_fit(2**23, key_bits(320))
 
 
 def test_small_then_large_set_in_a_fresh_process():

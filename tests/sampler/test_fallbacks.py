@@ -1,6 +1,6 @@
 """The fast path's fallbacks to the sequential reference run and give the same samples.
 
-Keys ``w << bits | index`` must fit int64 (:func:`sampler.rounds_numba.keys_fit`); only absurd
+Keys ``w << bits | index`` must fit int64 (:func:`sampler.keys.keys_fit`); only absurd
 neighbour counts break that, far too big for a test, so the guard is forced here: through
 ``keys_fit`` for the graph path, and through the key bits of the compiled schedule (one
 call per set, all its stages) for the default weight.
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import sampler
-from sampler import elimination, reference, rounds_numba
+from sampler import elimination, reference, schedule
 
 
 @pytest.fixture
@@ -35,7 +35,7 @@ def test_keys_that_do_not_fit_int64_run_the_reference(monkeypatch, reference_cal
     weight = lambda d, i, j, d_max: (1 - d / d_max) ** 8  # noqa: E731  the graph path
     want = sampler.eliminate(points, 50, progressive=True, weight=weight)
     assert reference_calls == []
-    monkeypatch.setattr(elimination, "keys_fit", lambda max_degree, set_size: False)
+    monkeypatch.setattr(elimination, "keys_fit", lambda max_degree, bits: False)
     got = sampler.eliminate(points, 50, progressive=True, weight=weight)
     np.testing.assert_array_equal(got, want)
     assert len(reference_calls) == 6 and reference_calls[0] == (k_sets, 200, 2)  # 6 stages
@@ -43,23 +43,25 @@ def test_keys_that_do_not_fit_int64_run_the_reference(monkeypatch, reference_cal
 
 def test_the_compiled_schedule_checks_that_keys_fit(monkeypatch):
     """The compiled schedule tests every stage's degrees against the int64 key limit: with
-    ``keys_fit``'s bound pushed to 0 neighbours (its twin ``_bits`` in numba made huge), every
+    ``keys_fit``'s bound pushed to 0 neighbours (``key_bits`` made huge), every
     set must be reported as not fitting. Catches a compiled path that drops the check."""
     rng = np.random.default_rng(1)
     points = rng.random((4, 320, 2))
     args = elimination.arguments.elimination_arguments(points, 64, progressive=True)
-    assert elimination._compiled_schedule(args) is not None
+    stages = elimination.stage_schedule(args.n, args.d_max, args.dim, args.progressive,
+                                        args.d_min, args.alpha, elimination._DEFAULT_SCALE)
+    assert elimination._compiled_schedule(args, stages) is not None
     # The kernels' Python bodies, so that the key bits can be replaced (40 bits leave room for
     # no neighbour at all).
-    monkeypatch.setattr(rounds_numba, "_bits", rounds_numba.njit(lambda set_size: 40))
+    monkeypatch.setattr(schedule, "key_bits", schedule.njit(lambda set_size: 40))
     for stage in ("_sequential_stage", "_rounds_stage"):
-        monkeypatch.setattr(rounds_numba, stage, getattr(rounds_numba, stage).py_func)
-    for module in (elimination, rounds_numba):
-        monkeypatch.setattr(module, "set_schedule", rounds_numba.set_schedule.py_func)
-    monkeypatch.setattr(elimination, "eliminate_sets", rounds_numba.eliminate_sets.py_func)
-    assert elimination._compiled_schedule(args) is None
+        monkeypatch.setattr(schedule, stage, getattr(schedule, stage).py_func)
+    for module in (elimination, schedule):
+        monkeypatch.setattr(module, "set_schedule", schedule.set_schedule.py_func)
+    monkeypatch.setattr(elimination, "eliminate_sets", schedule.eliminate_sets.py_func)
+    assert elimination._compiled_schedule(args, stages) is None
     one = elimination.arguments.elimination_arguments(points[0], 64, progressive=True)
-    assert elimination._compiled_schedule(one) is None
+    assert elimination._compiled_schedule(one, stages) is None
 
 
 @pytest.mark.parametrize("sets", [1, 6])
@@ -71,13 +73,13 @@ def test_sets_whose_keys_do_not_fit_run_the_stage_path(monkeypatch, sets):
     points = rng.random((sets, 320, 2))
     want = sampler.eliminate(points, 64, progressive=True)
     stages = []
-    fast = elimination.fast_stage
+    fast = elimination._fast_stage
 
     def spy(*args, **kwargs):
         stages.append(args[0].shape)
         return fast(*args, **kwargs)
 
-    monkeypatch.setattr(elimination, "fast_stage", spy)
+    monkeypatch.setattr(elimination, "_fast_stage", spy)
     monkeypatch.setattr(elimination, "set_schedule", lambda *args: False)
     monkeypatch.setattr(elimination, "eliminate_sets",
                         lambda x, *args: (np.full((x.shape[0], 64), -1), False))

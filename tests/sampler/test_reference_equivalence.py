@@ -137,7 +137,7 @@ def test_per_set_kernel_with_sets_above_the_sequential_limit():
     """Sets of more than ``_SEQUENTIAL_MAX`` samples in the one-thread-per-set kernel run
     their first stage by rounds, the later ones sequentially (catches a wrong order or
     survivor set on either side of the switch)."""
-    from sampler.rounds_numba import _SEQUENTIAL_MAX
+    from sampler.schedule import _SEQUENTIAL_MAX
 
     m = _SEQUENTIAL_MAX + 3000
     points = np.random.default_rng(7).random((4, m, 2))
