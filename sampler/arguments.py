@@ -15,12 +15,22 @@ from . import checks
 from .weights import d_min_default, r_max
 
 
-def elimination_arguments(points, n, *, progressive=False, tiling=True, bounds=None, alpha=8.0,
-                          beta=0.65, gamma=1.5, d_max=None, dimensions=None,
-                          weight=None) -> SimpleNamespace:
-    """The arguments of :func:`sampler.eliminate`, checked and normalized: ``x`` (K, M, D),
-    ``batched``, ``n``, ``lo``, ``hi``, ``tiling``, ``progressive``, ``alpha``, ``d_max``
-    (the first stage's), ``d_min`` (eq. 5), ``dim`` (the sampled domain's) and ``weight``."""
+#: The keyword options of :func:`sampler.eliminate` (see there) and their defaults.
+OPTIONS = {"progressive": False, "tiling": True, "bounds": None, "alpha": 8.0, "beta": 0.65,
+           "gamma": 1.5, "d_max": None, "dimensions": None, "weight": None}
+
+
+def elimination_arguments(points, n, **options) -> SimpleNamespace:
+    """The arguments of :func:`sampler.eliminate` (``options``: any of :data:`OPTIONS`),
+    checked and normalized: ``x`` (K, M, D), ``batched``, ``n``, ``lo``, ``hi``, ``tiling``,
+    ``progressive``, ``alpha``, ``d_max`` (the first stage's), ``d_min`` (eq. 5), ``dim``
+    (the sampled domain's) and ``weight``."""
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise TypeError(f"unexpected keyword argument {unknown[0]!r}")
+    options = {**OPTIONS, **options}
+    progressive, tiling, bounds, alpha, beta, gamma, d_max, dimensions, weight = (
+        options[name] for name in OPTIONS)
     x, batched = checks.point_sets(points)
     k_sets, m, dim_points = x.shape
     n = checks.count(n, m)
@@ -58,3 +68,6 @@ def _outside(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
     if x.min() >= lo.max() and x.max() <= hi.min():
         return False
     return bool(np.any(x < lo) or np.any(x > hi))
+
+
+__all__ = ["OPTIONS", "elimination_arguments"]

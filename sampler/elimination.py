@@ -28,8 +28,6 @@ numba-built graph, with the same result.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from . import arguments, checks, reference
@@ -309,3 +307,6 @@ def _sequential_order(key, k_sets, s, count):
     offsets = (np.arange(k_sets) * s)[:, None]
     survivors = np.flatnonzero(keep).reshape(k_sets, s - count)
     return eliminated - offsets, survivors - offsets
+
+
+__all__ = ["eliminate"]

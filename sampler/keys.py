@@ -39,8 +39,8 @@ def pack_keys(wsum: np.ndarray, rank: np.ndarray, set_size: int, bits: int) -> n
     return wsum
 
 
-# Python calls this one, compiled functions its callee pack_keys: numba 0.68 fails to box the arrays of
-# a cached function that was loaded as the callee of another one first.
+# Python calls this one, compiled functions its callee pack_keys: numba 0.68 fails to box the
+# arrays of a cached function that was loaded as the callee of another one first.
 @njit(cache=True)
 def initial_keys(wsum: np.ndarray, rank: np.ndarray, set_size: int, bits: int) -> np.ndarray:
     """Keys ``w << bits | (s - 1 - m)`` in place over the row sums ``wsum`` (row r is sample

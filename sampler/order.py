@@ -65,8 +65,8 @@ def _digit_pass_parallel(source, target, shift, count):
 def _sorted_keys(keys, chunks):
     """The non-negative int64 ``keys`` in increasing order, by an LSD radix sort (as many
     passes as the largest key has digits, no comparisons); in ``chunks`` on the threads from
-    :data:`_PARALLEL_SORT_MIN` keys on. ``keys`` is the first buffer of the passes (overwritten; no copy, which would
-    be the largest array of a large set's order)."""
+    :data:`_PARALLEL_SORT_MIN` keys on. ``keys`` is the first buffer of the passes
+    (overwritten; no copy, which would be the largest array of a large set's order)."""
     most = np.int64(0)
     for v in keys:
         most = max(most, v)

@@ -108,3 +108,6 @@ def rounds(indptr: np.ndarray, nbr: np.ndarray, q: np.ndarray, rank: np.ndarray,
         if stop[0]:  # the round's one host synchronisation
             break
     return removal.numpy().astype(np.int64, copy=False)
+
+
+__all__ = ["BACKENDS", "array_module", "rounds"]
