@@ -118,8 +118,7 @@ def eliminate(
     args = arguments.elimination_arguments(points, n, progressive=progressive, tiling=tiling,
                                            bounds=bounds, alpha=alpha, beta=beta, gamma=gamma,
                                            d_max=d_max, dimensions=dimensions, weight=weight)
-    stages = stage_schedule(args.n, args.d_max, args.dim, args.progressive, args.d_min,
-                            args.alpha, _DEFAULT_SCALE)
+    stages = _schedule(args)
     k_sets, m, _ = args.x.shape
     out = None
     if weight is None and backend == "numba" and (k_sets >= _PER_SET_MIN_SETS
@@ -141,6 +140,7 @@ def _stage_for(backend):
     array_module(backend)  # fail early where the device is missing
 
     def run(indptr, nbr, q, perm, s, count, bits, symmetric):
+        # Rows pull their removed neighbours' contributions along their own edges: no transpose.
         return drjit_rounds(indptr, nbr, q, perm, s, count, bits, backend=backend)
 
     return _graph_stage(run)
@@ -149,10 +149,14 @@ def _stage_for(backend):
 def _run_stages(points, n, *, stage, **options):
     """Validate, then run the elimination stage(s) with ``stage`` and order the output."""
     args = arguments.elimination_arguments(points, n, **options)
-    stages = stage_schedule(args.n, args.d_max, args.dim, args.progressive, args.d_min,
-                            args.alpha, _DEFAULT_SCALE)
-    out = _stages(args, stages, stage)
+    out = _stages(args, _schedule(args), stage)
     return out if args.batched else out[0]
+
+
+def _schedule(args):
+    """The :data:`~sampler.schedule.Stages` of checked arguments, for both paths."""
+    return stage_schedule(args.n, args.d_max, args.dim, args.progressive, args.d_min, args.alpha,
+                          _DEFAULT_SCALE)
 
 
 def _compiled_schedule(args, stages):

@@ -70,10 +70,8 @@ MUTANTS = [
            (f"{THRESHOLD}::test_a_pixel_goes_on_exactly_when_its_estimate_reaches_the_threshold",)),
     Mutant("M3", "progressive d_max grows by 2**(1/D), not 2**(1/dimensions)",
            "sampler/elimination.py",
-           "stages = stage_schedule(args.n, args.d_max, args.dim, args.progressive, args.d_min,\n"
-           "                            args.alpha, _DEFAULT_SCALE)\n    k_sets",
-           "stages = stage_schedule(args.n, args.d_max, args.x.shape[2], args.progressive,\n"
-           "                            args.d_min, args.alpha, _DEFAULT_SCALE)\n    k_sets",
+           "stage_schedule(args.n, args.d_max, args.dim, args.progressive",
+           "stage_schedule(args.n, args.d_max, args.x.shape[2], args.progressive",
            (f"{ORACLE}::test_dimensions_with_progressive",)),
     Mutant("M4", "box period hi instead of hi - lo (offset boxes)", "sampler/elimination.py",
            "    extent = args.hi - args.lo\n", "    extent = args.hi\n",

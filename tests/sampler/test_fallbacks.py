@@ -48,8 +48,7 @@ def test_the_compiled_schedule_checks_that_keys_fit(monkeypatch):
     rng = np.random.default_rng(1)
     points = rng.random((4, 320, 2))
     args = elimination.arguments.elimination_arguments(points, 64, progressive=True)
-    stages = elimination.stage_schedule(args.n, args.d_max, args.dim, args.progressive,
-                                        args.d_min, args.alpha, elimination._DEFAULT_SCALE)
+    stages = elimination._schedule(args)
     assert elimination._compiled_schedule(args, stages) is not None
     # The kernels' Python bodies, so that the key bits can be replaced (40 bits leave room for
     # no neighbour at all).
