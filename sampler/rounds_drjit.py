@@ -48,7 +48,7 @@ def rounds(indptr: np.ndarray, nbr: np.ndarray, q: np.ndarray, rank: np.ndarray,
            set_size: int, count: int, bits: int, *, backend: str = "llvm") -> np.ndarray:
     """Rounds of local-maximum removal until each set has ``count`` keys above its live max.
 
-    Same contract as :func:`sampler.elimination._rounds`: row r of the CSR graph
+    Same contract as :func:`sampler.rounds_numba.rounds`: row r of the CSR graph
     (``indptr``, ``nbr``) is sample ``rank[r]`` (flat index k * s + m), ``q[e]`` the quantized
     weight that ``nbr[e]`` contributes to its row (the transpose is not needed: rows pull).
     Returns, per row, the key at removal, -1 if not removed.
