@@ -260,8 +260,17 @@ def rounds_on_keys(key, graph, weight, set_size, count, bits, chunks, floor):
     return key
 
 
+# Python calls rounds, compiled functions its callee row_rounds: numba 0.68 fails to box the
+# arrays of a cached function that was loaded as the callee of another one first.
 @njit(cache=True)
-def rounds(indptr, nbr, q, q_transposed, rank, set_size, count, bits, chunks):
+def rounds(indptr: np.ndarray, nbr: np.ndarray, q: np.ndarray, q_transposed: np.ndarray,
+           rank: np.ndarray, set_size: int, count: int, bits: int, chunks: int) -> np.ndarray:
+    """:func:`row_rounds`, for Python."""
+    return row_rounds(indptr, nbr, q, q_transposed, rank, set_size, count, bits, chunks)
+
+
+@njit(cache=True)
+def row_rounds(indptr, nbr, q, q_transposed, rank, set_size, count, bits, chunks):
     """Rounds of local-maximum removal until each set has ``count`` keys above its live max.
 
     Row r of the graph is sample ``rank[r]`` (flat index k * s + m: its set k and index m;
@@ -282,4 +291,4 @@ def rounds(indptr, nbr, q, q_transposed, rank, set_size, count, bits, chunks):
                           set_size, count, bits, chunks, np.zeros(n // set_size, np.int64))
 
 
-__all__ = ["rounds", "rounds_on_keys"]
+__all__ = ["rounds", "rounds_on_keys", "row_rounds"]

@@ -16,7 +16,7 @@ from numba import njit, prange
 
 from .keys import key_bits, keys_fit
 from .neighbors import max_degree, set_graph, set_rows, squared_threshold
-from .rounds_numba import rounds
+from .rounds_numba import row_rounds
 from .sequential import sequential
 
 #: The stages: stage t keeps ``targets[t]`` of the previous stage's survivors with
@@ -59,8 +59,18 @@ def stage_schedule(n: int, d_max: float, dim: int, progressive: bool, d_min: flo
                   float(scale))
 
 
+# Python calls place_stage and set_schedule, compiled functions their callees _place_stage
+# and _set_schedule: numba 0.68 fails to box the arrays of a cached function that was loaded
+# as the callee of another one first.
 @njit(cache=True)
-def place_stage(members, eliminated, survivors, out):
+def place_stage(members: np.ndarray, eliminated: np.ndarray, survivors: np.ndarray,
+                out: np.ndarray) -> np.ndarray:
+    """:func:`_place_stage`, for Python."""
+    return _place_stage(members, eliminated, survivors, out)
+
+
+@njit(cache=True)
+def _place_stage(members, eliminated, survivors, out):
     """One stage's part of the output order, for K sets: the members (``members`` (K, s))
     of the survivors (positions ``survivors`` (K, target), ascending) are returned, and the
     eliminated ones (``eliminated`` (K, count), in order of removal) go to
@@ -105,7 +115,7 @@ def _sequential_stage(x, stages, t, lo, extent, tiling):
 
 @njit(cache=True)
 def _rounds_stage(x, stages, t, lo, extent, tiling):
-    """:func:`_sequential_stage` by :func:`~sampler.rounds_numba.rounds` (serially), for
+    """:func:`_sequential_stage` by :func:`~sampler.rounds_numba.row_rounds` (serially), for
     large sets."""
     s = x.shape[0]
     perm, indptr, nbr, q = set_graph(x, extent, tiling, stages.d_maxs[t], stages.d2_maxs[t],
@@ -115,14 +125,21 @@ def _rounds_stage(x, stages, t, lo, extent, tiling):
         return np.empty(0, np.int64), False
     count = s - stages.targets[t]
     key = np.empty(s, np.int64)
-    key[perm] = rounds(indptr, nbr, q, q, perm, s, count, bits, 0)
+    key[perm] = row_rounds(indptr, nbr, q, q, perm, s, count, bits, 0)
     return np.argsort(-key)[:count], True  # unique keys: the sequential order
 
 
 @njit(cache=True)
-def set_schedule(x, stages, lo, extent, tiling, out):
+def set_schedule(x: np.ndarray, stages: Stages, lo: np.ndarray, extent: np.ndarray,
+                 tiling: bool, out: np.ndarray) -> bool:
+    """:func:`_set_schedule`, for Python."""
+    return _set_schedule(x, stages, lo, extent, tiling, out)
+
+
+@njit(cache=True)
+def _set_schedule(x, stages, lo, extent, tiling, out):
     """All :data:`Stages` of one (M, D) set serially, in cache (default weights). Writes
-    ``out`` (targets[0],) in the order of :func:`place_stage`. Stages of at most
+    ``out`` (targets[0],) in the order of :func:`_place_stage`. Stages of at most
     ``_SEQUENTIAL_MAX`` samples run :func:`~sampler.sequential.sequential`, larger ones
     :func:`~sampler.rounds_numba.rounds` (serially), with the same result.
     Untiled, each stage's grid spans its samples' box. Returns False, ``out`` undefined,
@@ -148,21 +165,21 @@ def set_schedule(x, stages, lo, extent, tiling, out):
         kept = np.ones(s, np.bool_)
         kept[order] = False
         survivors = np.flatnonzero(kept)
-        members = place_stage(members, order.reshape(1, order.shape[0]),
-                              survivors.reshape(1, survivors.shape[0]), placed)
+        members = _place_stage(members, order.reshape(1, order.shape[0]),
+                               survivors.reshape(1, survivors.shape[0]), placed)
     out[:members.shape[1]] = members[0]
     return True
 
 
 @njit(cache=True, parallel=True)
 def eliminate_sets(x, stages, lo, extent, tiling):
-    """:func:`set_schedule` for each of the K sets of x (K, M, D), one set per thread.
+    """:func:`_set_schedule` for each of the K sets of x (K, M, D), one set per thread.
     Returns (K, targets[0]) and whether every set's keys fit."""
     k_sets = x.shape[0]
     out = np.empty((k_sets, stages.targets[0]), np.int64)
     fit = np.empty(k_sets, np.bool_)
     for k in prange(k_sets):
-        fit[k] = set_schedule(x[k], stages, lo, extent, tiling, out[k])
+        fit[k] = _set_schedule(x[k], stages, lo, extent, tiling, out[k])
     return out, np.all(fit)
 
 

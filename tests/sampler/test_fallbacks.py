@@ -53,10 +53,9 @@ def test_the_compiled_schedule_checks_that_keys_fit(monkeypatch):
     # The kernels' Python bodies, so that the key bits can be replaced (40 bits leave room for
     # no neighbour at all).
     monkeypatch.setattr(schedule, "key_bits", schedule.njit(lambda set_size: 40))
-    for stage in ("_sequential_stage", "_rounds_stage"):
+    for stage in ("_sequential_stage", "_rounds_stage", "_set_schedule"):
         monkeypatch.setattr(schedule, stage, getattr(schedule, stage).py_func)
-    for module in (elimination, schedule):
-        monkeypatch.setattr(module, "set_schedule", schedule.set_schedule.py_func)
+    monkeypatch.setattr(elimination, "set_schedule", schedule.set_schedule.py_func)
     monkeypatch.setattr(elimination, "eliminate_sets", schedule.eliminate_sets.py_func)
     assert elimination._compiled_schedule(args, stages) is None
     one = elimination.arguments.elimination_arguments(points[0], 64, progressive=True)
