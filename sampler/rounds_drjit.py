@@ -12,8 +12,8 @@ edges (ordered neighbour pairs) of the CSR graph:
   pulls the contributions of its just-removed neighbours: ``w_r -= sum q_e`` over its edges
   to them (``scatter_reduce(Add)`` on int64, exact in any order).
 
-Keys are the int64 ``w << bits | (s - 1 - m)`` of :func:`sampler.elimination.key_bits`, so
-this is the numba ``_rounds`` step for step and returns the same removal keys. Scalars are
+Keys are the int64 ``w << bits | (s - 1 - m)`` of :func:`sampler.keys.key_bits`, so this is
+the numba ``rounds_on_keys`` step for step and returns the same removal keys. Scalars are
 opaque and state lives in arrays, so a round's kernels compile once and are reused by every
 later round (and call); the only host synchronisation is one read of the stop flag a round.
 """
@@ -48,7 +48,7 @@ def rounds(indptr: np.ndarray, nbr: np.ndarray, q: np.ndarray, rank: np.ndarray,
            set_size: int, count: int, bits: int, *, backend: str = "llvm") -> np.ndarray:
     """Rounds of local-maximum removal until each set has ``count`` keys above its live max.
 
-    Same contract as :func:`sampler.elimination._rounds`: row r of the CSR graph
+    Same contract as :func:`sampler.rounds_numba.rounds`: row r of the CSR graph
     (``indptr``, ``nbr``) is sample ``rank[r]`` (flat index k * s + m), ``q[e]`` the quantized
     weight that ``nbr[e]`` contributes to its row (the transpose is not needed: rows pull).
     Returns, per row, the key at removal, -1 if not removed.
@@ -108,3 +108,6 @@ def rounds(indptr: np.ndarray, nbr: np.ndarray, q: np.ndarray, rank: np.ndarray,
         if stop[0]:  # the round's one host synchronisation
             break
     return removal.numpy().astype(np.int64, copy=False)
+
+
+__all__ = ["BACKENDS", "array_module", "rounds"]
