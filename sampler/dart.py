@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from . import checks
-from .neighbors import neighbor_graph
+from .graph import neighbor_graph
 
 
 @njit(cache=True)
@@ -68,7 +68,6 @@ def dart_throwing(points: np.ndarray, r: float, *, n: int | None = None, tiling:
         raise ValueError("points lie outside bounds; tiling needs every point inside the box")
     if not tiling:
         lo, hi = x.min(axis=0), x.max(axis=0)
-    perm, indptr, nbr, _, dist = neighbor_graph(x, len(x), lo, hi - lo, tiling, 2.0 * r,
-                                                default=False)
+    perm, indptr, nbr, dist = neighbor_graph(x, len(x), lo, hi - lo, tiling, 2.0 * r)
     limit = len(x) if n is None else n
     return _throw(perm, indptr, nbr, dist, 2.0 * r, limit).astype(np.int64)

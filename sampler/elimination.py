@@ -33,8 +33,8 @@ import functools
 import numpy as np
 
 from . import arguments, checks, reference
-from .neighbors import (compact_graph, max_degree, neighbor_graph, parallel_chunks, sort_chunks,
-                        squared_threshold)
+from .graph import (compact_graph, max_degree, neighbor_graph, parallel_chunks, quantized_graph,
+                    sort_chunks, squared_threshold)
 from .rounds_numba import (FLOOR_SHARE, compact_rounds, eliminate_sets, initial_keys, key_bits,
                            keys_fit, removal_order, rounds, set_schedule)
 from .weights import (
@@ -208,12 +208,11 @@ def fast_stage(coords, ids, target, d_max, d_min, alpha, tiling, lo, extent, wei
         if out is not None:
             return out
     if weight is None:
-        perm, indptr, nbr, q, _ = neighbor_graph(
-            x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
-            scale=np.full(k_sets, quantization_scale(1.0)))  # the default weight's bound
+        perm, indptr, nbr, q = quantized_graph(
+            x, s, lo, extent, tiling, d_max, d_min, alpha,
+            np.full(k_sets, quantization_scale(1.0)))  # the default weight's bound
     else:
-        perm, indptr, nbr, _, dist = neighbor_graph(x, s, lo, extent, tiling, d_max,
-                                                    default=False)
+        perm, indptr, nbr, dist = neighbor_graph(x, s, lo, extent, tiling, d_max)
         rows = np.repeat(np.arange(k_sets * s), np.diff(indptr))
         flat_ids = ids.ravel()[perm]
         w = pair_weights(weight, dist, flat_ids[rows], flat_ids[nbr], d_max)

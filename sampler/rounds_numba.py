@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import (move_left, neighbor_row, quantized_pair_weight, set_graph, set_rows,
-                        stable_offsets)
+from .graph import (move_left, neighbor_row, quantized_pair_weight, set_graph, set_rows,
+                    stable_offsets)
 
 # Rounds with fewer active samples test them serially: a parallel launch costs more than
 # they do, much more on a busy machine.

@@ -141,9 +141,9 @@ def cache_dir() -> Path:
 #: and the elimination library code it runs. The command line, the plugins, the figures and
 #: the Dr.Jit backend (not used for the sets) are not in it, so editing them keeps the cache.
 FINGERPRINT_SOURCES = (
-    "mitsuba/sets.py", "elimination.py", "arguments.py", "rounds_numba.py", "neighbors.py",
-    "neighbors_tree.py",
-    "weights.py", "checks.py", "stats.py", "reference.py", "mitsuba/cache.py",
+    "mitsuba/sets.py", "elimination.py", "arguments.py", "rounds_numba.py", "graph/__init__.py",
+    "graph/primitives.py", "graph/grid.py", "graph/sweep.py", "graph/compact.py", "graph/rows.py",
+    "graph/tree.py", "weights.py", "checks.py", "stats.py", "reference.py", "mitsuba/cache.py",
 )
 
 

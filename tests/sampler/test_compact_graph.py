@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 import sampler
-from sampler import neighbors, reference
+from sampler import graph, reference
+from sampler.graph import compact
+from sampler.graph.grid import python_grid_layout, python_grid_sort
 from sampler.weights import d_min_default, quantization_scale, r_max
 
 
@@ -25,17 +27,15 @@ def _parameters(points, set_size, n, tiling):
 def _graphs(points, set_size, tiling, dim):
     """Stored and compact graphs of ``points`` (K * s, D) with the default weight."""
     lo, extent, d_max, d_min, scale = _parameters(points, set_size, set_size // 3, tiling)
-    stored = neighbors.neighbor_graph(points, set_size, lo, extent, tiling, d_max, default=True,
-                                      d_min=d_min, alpha=8.0,
-                                      scale=np.full(len(points) // set_size, scale))
-    compact = neighbors.compact_graph(points, set_size, lo, extent, tiling, d_max, d_min, 8.0,
-                                      scale)
-    return stored, compact, (extent, tiling, d_max, d_min, 8.0, scale)
+    stored = graph.quantized_graph(points, set_size, lo, extent, tiling, d_max, d_min, 8.0,
+                                   np.full(len(points) // set_size, scale))
+    small = graph.compact_graph(points, set_size, lo, extent, tiling, d_max, d_min, 8.0, scale)
+    return stored, small, (extent, tiling, d_max, d_min, 8.0, scale)
 
 
 def _decoded(indptr, nbr, set_size):
     rows = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
-    return rows, np.array([neighbors.neighbor_row(r, o, set_size) for r, o in zip(rows, nbr)])
+    return rows, np.array([graph.neighbor_row(r, o, set_size) for r, o in zip(rows, nbr)])
 
 
 @pytest.mark.parametrize("tiling", [True, False])
@@ -46,8 +46,8 @@ def test_compact_graph_is_the_stored_graph(dim, set_size, k_sets, tiling):
     wrap of an offset, a weight recomputed with other floats or another scale, a row sum that
     a rerun of an overflowing chunk counts twice."""
     points = np.random.default_rng(dim).random((k_sets * set_size, dim))
-    (perm, indptr, nbr, q, _), compact, weight_args = _graphs(points, set_size, tiling, dim)
-    c_perm, c_indptr, c_nbr, wsum, xt = compact
+    (perm, indptr, nbr, q), small, weight_args = _graphs(points, set_size, tiling, dim)
+    c_perm, c_indptr, c_nbr, wsum, xt = small
     np.testing.assert_array_equal(c_perm, perm)
     np.testing.assert_array_equal(c_indptr, indptr)
     assert c_nbr.dtype == np.int16
@@ -55,7 +55,7 @@ def test_compact_graph_is_the_stored_graph(dim, set_size, k_sets, tiling):
     np.testing.assert_array_equal(decoded, nbr)
     assert np.all(rows // set_size == decoded // set_size)
     np.testing.assert_array_equal(wsum, np.bincount(rows, q, len(perm)).astype(np.int64))
-    again = [neighbors.quantized_pair_weight(xt, r, j, *weight_args) for r, j in zip(rows, nbr)]
+    again = [graph.quantized_pair_weight(xt, r, j, *weight_args) for r, j in zip(rows, nbr)]
     np.testing.assert_array_equal(again, q)
     np.testing.assert_array_equal(xt, points[perm].T)
 
@@ -66,8 +66,8 @@ def test_no_compact_graph_above_three_dimensions(dim):
     ``fast_stage`` falls back to :func:`neighbor_graph`. Catches a 6D stage that takes the
     grid again (the same output, several times slower)."""
     points = np.random.default_rng(dim).random((3000, dim))
-    assert neighbors.compact_graph(points, 3000, np.zeros(dim), np.ones(dim), True,
-                                   2 * r_max(dim, 1000), 0.0, 8.0, 1.0) is None
+    assert graph.compact_graph(points, 3000, np.zeros(dim), np.ones(dim), True,
+                               2 * r_max(dim, 1000), 0.0, 8.0, 1.0) is None
 
 
 @pytest.mark.parametrize("tiling", [True, False])
@@ -75,18 +75,18 @@ def test_no_compact_graph_above_three_dimensions(dim):
 def test_offset_bound_holds(dim, set_size, tiling, monkeypatch):
     """The bound that picks int16 offsets is at least every edge's |offset| (with int32
     offsets forced, so nothing is cut). Catches a bound that forgets a wrap or a row of cells."""
-    monkeypatch.setattr(neighbors, "_SHORT_OFFSET_MAX", -1)
+    monkeypatch.setattr(compact, "_SHORT_OFFSET_MAX", -1)
     points = np.random.default_rng(dim + 10).random((set_size, dim))
-    _, compact, _ = _graphs(points, set_size, tiling, dim)
-    perm, indptr, nbr, _, _ = compact
+    _, small, _ = _graphs(points, set_size, tiling, dim)
+    perm, indptr, nbr, _, _ = small
     assert nbr.dtype == np.int32
     lo, extent = np.zeros(dim), np.ones(dim)
     if not tiling:
         lo, extent = points.min(axis=0), np.ptp(points, axis=0)
-    axes, ncell = neighbors._layout(extent, 2 * r_max(dim, set_size // 3), set_size)
-    start, _, _ = neighbors._compact_sort(points, set_size, lo[axes], extent[axes] / ncell,
-                                          ncell, axes, np.empty(0, np.int64), 2)
-    bound = neighbors._offset_bound(start, int(np.prod(ncell)), ncell, set_size)
+    axes, ncell = python_grid_layout(extent, 2 * r_max(dim, set_size // 3), set_size)
+    start, _, _ = compact._compact_sort(points, set_size, lo[axes], extent[axes] / ncell,
+                                        ncell, axes, np.empty(0, np.int64), 2)
+    bound = compact._offset_bound(start, int(np.prod(ncell)), ncell, set_size)
     assert 0 < np.abs(nbr).max() <= bound
 
 
@@ -98,7 +98,7 @@ def test_large_sets_match_the_reference(tiling, wide, monkeypatch):
     sets of rows, push a removed sample's weight with the wrong sign or pair, or read the
     eliminated index wrongly from a key."""
     if wide:
-        monkeypatch.setattr(neighbors, "_SHORT_OFFSET_MAX", -1)
+        monkeypatch.setattr(compact, "_SHORT_OFFSET_MAX", -1)
     points = np.random.default_rng(7).random((2, 20000, 2))
     fast = sampler.eliminate(points, 6000, tiling=tiling, progressive=True)
     np.testing.assert_array_equal(fast, reference.eliminate(points, 6000, tiling=tiling,
@@ -148,8 +148,8 @@ def test_floor_keeps_the_order(dim, set_size, n, tiling):
     k_sets = 2
     points = np.random.default_rng(dim + n).random((k_sets * set_size, dim))
     lo, extent, d_max, d_min, scale = _parameters(points, set_size, n, tiling)
-    perm, indptr, nbr, wsum, xt = neighbors.compact_graph(points, set_size, lo, extent, tiling,
-                                                          d_max, d_min, 8.0, scale)
+    perm, indptr, nbr, wsum, xt = graph.compact_graph(points, set_size, lo, extent, tiling,
+                                                      d_max, d_min, 8.0, scale)
     bits = rounds_numba.key_bits(set_size)
     start = rounds_numba.initial_keys(wsum, perm, set_size, bits)
     count = set_size - n
@@ -197,7 +197,7 @@ def test_parallel_cell_sort_is_stable(chunks, index):
     """The parallel counting sort of the grid (``_compact_sort``) orders the samples by (set,
     cell) and, within a cell, by index, as a stable sort does, with chunk boundaries inside the
     runs of samples of one cell (3 x 3 cells per set, ~110 samples each); the serial
-    ``_grid_sort`` agrees. Catches chunks scattered out of order, a chunk's samples reversed,
+    ``python_grid_sort`` agrees. Catches chunks scattered out of order, a chunk's samples reversed,
     offsets counted chunk by chunk instead of cell by cell, and wrong sorted cells."""
     rng = np.random.default_rng(5)
     set_size, k_sets = 1000, 2
@@ -207,9 +207,9 @@ def test_parallel_cell_sort_is_stable(chunks, index):
     cell = np.arange(k_sets * set_size) // set_size * 9 + grid[:, 0] * 3 + grid[:, 1]
     order = np.argsort(cell, kind="stable")
     start = np.concatenate([[0], np.cumsum(np.bincount(cell, minlength=9 * k_sets))])
-    for got in (neighbors._compact_sort(points, set_size, lo, width, ncell, axes,
-                                        np.empty(0, index), chunks),
-                neighbors._grid_sort(points, set_size, lo, width, ncell, axes)):
+    for got in (compact._compact_sort(points, set_size, lo, width, ncell, axes,
+                                      np.empty(0, index), chunks),
+                python_grid_sort(points, set_size, lo, width, ncell, axes)):
         np.testing.assert_array_equal(got[0], start)
         np.testing.assert_array_equal(got[1], order)
         np.testing.assert_array_equal(got[2], cell[order])
@@ -250,8 +250,8 @@ def test_parallel_rounds_are_the_serial_rounds(share):
     set_size, k_sets, n = 60000, 2, 20000
     points = np.random.default_rng(4).random((k_sets * set_size, 2))
     lo, extent, d_max, d_min, scale = _parameters(points, set_size, n, True)
-    perm, indptr, nbr, wsum, xt = neighbors.compact_graph(points, set_size, lo, extent, True,
-                                                          d_max, d_min, 8.0, scale)
+    perm, indptr, nbr, wsum, xt = graph.compact_graph(points, set_size, lo, extent, True,
+                                                      d_max, d_min, 8.0, scale)
     bits = rounds_numba.key_bits(set_size)
     start = rounds_numba.initial_keys(wsum, perm, set_size, bits)
     removed = []

@@ -6,7 +6,7 @@ brute force."""
 import numpy as np
 import pytest
 
-from sampler import neighbors
+from sampler import graph
 from sampler.weights import d_min_default, quantization_scale, r_max
 
 
@@ -29,17 +29,16 @@ def _check(x, n, tiling, *, extent=None):
         lo, extent = np.zeros(dim), np.ones(dim) if extent is None else extent
     else:
         lo, extent = x.min(axis=0), np.ptp(x, axis=0)
-    perm, indptr, nbr, q, _ = neighbors.neighbor_graph(x, s, lo, extent, tiling, d_max,
-                                                       default=True, d_min=d_min, alpha=8.0,
-                                                       scale=np.full(1, scale))
+    perm, indptr, nbr, q = graph.quantized_graph(x, s, lo, extent, tiling, d_max, d_min, 8.0,
+                                                 np.full(1, scale))
     want = _edges(perm, indptr[:-1], indptr[1:], nbr, q)
-    d2 = neighbors.squared_threshold(d_max)
+    d2 = graph.squared_threshold(d_max)
     args = (x, extent, tiling, d_max, d2, d_min, 8.0, scale, lo)
-    perm, first, last, nbr, q = neighbors.set_rows(*args)
+    perm, first, last, nbr, q = graph.set_rows(*args)
     assert np.array_equal(np.sort(perm), np.arange(s))
     assert np.all(first[1:] >= last[:-1]) and np.all(last >= first)  # rows do not overlap
     np.testing.assert_array_equal(_edges(perm, first, last, nbr, q), want)
-    perm, indptr, nbr, q = neighbors.set_graph(*args)
+    perm, indptr, nbr, q = graph.set_graph(*args)
     np.testing.assert_array_equal(_edges(perm, indptr[:-1], indptr[1:], nbr, q), want)
     return len(want), first, last
 

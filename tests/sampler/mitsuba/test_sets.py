@@ -207,5 +207,6 @@ def test_the_fingerprint_lists_every_module_the_sets_import():
         if module not in seen:
             seen.add(module)
             todo.extend(edges[module])
-    listed = {"sampler." + name[:-3].replace("/", ".") for name in sets.FINGERPRINT_SOURCES}
+    listed = {("sampler." + name[:-3].replace("/", ".")).removesuffix(".__init__")
+              for name in sets.FINGERPRINT_SOURCES}
     assert seen - not_set_making == listed

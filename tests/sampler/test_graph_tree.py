@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from sampler import r_max
-from sampler.neighbors import neighbor_graph, set_graph, squared_threshold
-from sampler.neighbors_tree import _spread_order
+from sampler.graph import neighbor_graph, quantized_graph, set_graph, squared_threshold
+from sampler.graph.tree import _spread_order
 from sampler.reference import candidate_pairs
 from sampler.weights import default_weight_scalar, quantization_scale
 
@@ -59,8 +59,7 @@ def _assert_rows_ascending(indptr, nbr):
 def _check(x, set_size, tiling, d_max):
     lo, extent = _box(x, tiling)
     want_i, want_j, want_d = _expected(x, set_size, lo, extent, tiling, d_max)
-    perm, indptr, nbr, _, dist = neighbor_graph(x, set_size, lo, extent, tiling, d_max,
-                                                default=False)
+    perm, indptr, nbr, dist = neighbor_graph(x, set_size, lo, extent, tiling, d_max)
     assert np.array_equal(np.sort(perm), np.arange(len(x)))
     _assert_rows_ascending(indptr, nbr)
     i, j, d = _edges(perm, indptr, nbr, dist)
@@ -69,9 +68,8 @@ def _check(x, set_size, tiling, d_max):
     np.testing.assert_array_equal(d, want_d)  # the same floats, not close ones
     d_min, alpha, scale = 0.3 * d_max, 8.0, quantization_scale(1.0)
     n_sets = len(x) // set_size
-    perm, indptr, nbr, quantized, _ = neighbor_graph(
-        x, set_size, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
-        scale=np.full(n_sets, scale))
+    perm, indptr, nbr, quantized = quantized_graph(x, set_size, lo, extent, tiling, d_max, d_min,
+                                                   alpha, np.full(n_sets, scale))
     _assert_rows_ascending(indptr, nbr)
     i, j, q = _edges(perm, indptr, nbr, quantized)
     np.testing.assert_array_equal(i, want_i)
