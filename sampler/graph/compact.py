@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .grid import GRID_MAX_DIM, Grid, grid_sort_parallel, layout, python_grid_csr, python_grid_layout
+from .grid import (GRID_MAX_DIM, Grid, grid_sort_parallel, layout, python_grid_csr,
+                   python_grid_layout)
 from .primitives import Offsets, parallel_chunks, sort_chunks, space, weight
 
 __all__ = ["compact_graph"]
@@ -25,12 +26,9 @@ def compact_graph(points: np.ndarray, set_size: int, lo: np.ndarray, extent: np.
 
     Parameters
     ----------
-    points : (n, D) samples, set k in rows ``k * set_size ...``.
-    set_size : samples per set.
-    lo, extent : the box (the tiling period, or any box holding the samples).
-    tiling : whether distances wrap around the box.
-    d_max, d_min, alpha : the default weight's parameters.
-    scale : the quantization scale of every set.
+    points, set_size, lo, extent, tiling, d_max : as for :func:`sampler.graph.neighbor_graph`.
+    d_min, alpha : the default weight's other parameters.
+    scale : the quantization scale of every set (one float).
 
     Returns
     -------

@@ -12,8 +12,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from .primitives import (CELL_SLACK, add_axis_squares, chunk_regions, settle, sink_with,
-                         stable_offsets, store_hits)
+from .primitives import (CELL_SLACK, add_axis_squares, chunk_regions, chunk_span, settle,
+                         sink_with, stable_offsets, store_hits)
 
 __all__ = ["GRID_MAX_DIM", "Grid", "Layout", "cell_runs_last_axis", "grid_csr", "grid_layout",
            "grid_sort", "grid_sort_parallel", "layout", "python_grid_csr", "python_grid_layout",
@@ -277,10 +277,8 @@ def _grid_chunks(grid, space, weight, sink, chunks):
     n = grid.xt.shape[1]
     used = chunks.used  # a local: numba drops stores into a tuple's array inside prange
     for i in prange(chunks.ids.shape[0]):
-        k = chunks.ids[i]
-        first = chunks.start[i]
-        used[k] = _grid_rows(k * n // chunks.count, (k + 1) * n // chunks.count, grid,
-                                    space, weight, sink, first, chunks.limit[i]) - first
+        k, p0, p1, first, limit = chunk_span(chunks, i, n)
+        used[k] = _grid_rows(p0, p1, grid, space, weight, sink, first, limit) - first
 
 
 @njit(cache=True)

@@ -35,11 +35,11 @@ from ..weights import quantized_default_weight
 
 __all__ = [
     "CELL_SLACK", "Chunks", "Distances", "Offsets", "Quantized", "Space", "Weight",
-    "add_axis_squares", "add_pair", "chunk_regions", "copy_edges", "distance2", "edge_values", "half_weights",
-    "max_degree", "mirror_pairs", "move_left", "neighbor_row", "offset", "pair_weight",
-    "parallel_chunks", "quantized_pair_weight", "quantized_weights", "settle", "set_weight", "sink_for",
-    "sink_with", "sort_chunks", "space", "squared_threshold", "stable_offsets", "store_hits",
-    "trimmed", "weight", "weight_sum",
+    "add_axis_squares", "add_pair", "chunk_regions", "chunk_span", "copy_edges", "distance2",
+    "edge_values", "half_weights", "max_degree", "mirror_pairs", "move_left", "neighbor_row",
+    "offset", "pair_weight", "parallel_chunks", "quantized_pair_weight", "quantized_weights",
+    "set_weight", "settle", "sink_for", "sink_with", "sort_chunks", "space", "squared_threshold",
+    "stable_offsets", "store_hits", "trimmed", "weight", "weight_sum",
 ]
 
 # Cells and sweep windows are made this much wider than d_max, so rounding can never put two
@@ -405,6 +405,15 @@ def chunk_regions(expected):
         region[k + 1] = region[k] + int(_SLACK * expected[k]) + _MARGIN
     return Chunks(count, np.arange(count), region[:-1], region[1:],
                   np.zeros(count, np.int64))
+
+
+@njit(cache=True, inline="always")
+def chunk_span(chunks, i, n):
+    """Entry i of ``chunks``: ``(k, first, end, start, limit)``, chunk k's items first..end-1
+    of n (equal chunks) and where it stores."""
+    k = chunks.ids[i]
+    return (k, k * n // chunks.count, (k + 1) * n // chunks.count, chunks.start[i],
+            chunks.limit[i])
 
 
 @njit(cache=True)

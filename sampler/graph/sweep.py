@@ -5,15 +5,14 @@ at most d_max (circularly when tiling) tested, each once, then mirrored into bot
 
 from __future__ import annotations
 
-from collections import namedtuple
-
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
 
-from .primitives import (CELL_SLACK, Distances, add_axis_squares, chunk_regions, edge_values,
-                         mirror_pairs, settle, sink_with)
+from .primitives import (CELL_SLACK, Distances, add_axis_squares, chunk_regions, chunk_span,
+                         edge_values, mirror_pairs, settle, sink_with)
 
 __all__ = ["Sweep", "python_sweep_graph", "sweep_graph", "sweep_half"]
 
@@ -91,10 +90,8 @@ def _sweep_chunks(sweep, space, sink, chunks):
     n = sweep.xt.shape[1]
     used = chunks.used  # a local: numba drops stores into a tuple's array inside prange
     for i in prange(chunks.ids.shape[0]):
-        k = chunks.ids[i]
-        first = chunks.start[i]
-        used[k] = _sweep_range(k * n // chunks.count, (k + 1) * n // chunks.count, sweep,
-                                      space, sink, first, chunks.limit[i]) - first
+        k, p0, p1, first, limit = chunk_span(chunks, i, n)
+        used[k] = _sweep_range(p0, p1, sweep, space, sink, first, limit) - first
 
 
 @njit(cache=True)
@@ -104,9 +101,8 @@ def _run(sweep, space, sink, chunks):
     if chunks.count > 1:
         _sweep_chunks(sweep, space, sink, chunks)
     elif chunks.ids.shape[0] == 1:
-        n = sweep.xt.shape[1]
-        chunks.used[0] = _sweep_range(0, n, sweep, space, sink, chunks.start[0],
-                                      chunks.limit[0]) - chunks.start[0]
+        _, p0, p1, first, limit = chunk_span(chunks, 0, sweep.xt.shape[1])
+        chunks.used[0] = _sweep_range(p0, p1, sweep, space, sink, first, limit) - first
 
 
 @njit(cache=True)

@@ -33,8 +33,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from .primitives import (add_axis_squares, chunk_regions, mirror_pairs, settle, sink_for,
-                         sink_with, store_hits)
+from .primitives import (add_axis_squares, chunk_regions, chunk_span, mirror_pairs, settle,
+                         sink_for, sink_with, store_hits)
 
 __all__ = ["GROUP_LEVELS", "LEAF_SIZE", "Tree", "build_trees", "python_tree_graph", "tree_depth",
            "tree_graph"]
@@ -347,11 +347,9 @@ def _spread_order(tasks):
 
 
 @njit(cache=True, inline="always")
-def _nodes(k, count, tree, space):
-    """The query nodes of chunk k of ``count``: ``(first, end)``."""
-    queries = (tree.xt.shape[1] // space.set_size) << (tree.depth - min(GROUP_LEVELS,
-                                                                         tree.depth))
-    return k * queries // count, (k + 1) * queries // count
+def _queries(tree, space):
+    """The number of query nodes of all sets."""
+    return (tree.xt.shape[1] // space.set_size) << (tree.depth - min(GROUP_LEVELS, tree.depth))
 
 
 @njit(cache=True, parallel=True)
@@ -360,14 +358,11 @@ def _tree_chunks(tree, space, weight, sink, chunks):
     start below its limit and counting its pairs into ``used``. The chunks run in
     :func:`_spread_order` (each stores into its own region: the result is the same)."""
     order = _spread_order(chunks.ids.shape[0])
+    queries = _queries(tree, space)
     used = chunks.used  # a local: numba drops stores into a tuple's array inside prange
     for j in prange(chunks.ids.shape[0]):
-        i = order[j]
-        k = chunks.ids[i]
-        q0, q1 = _nodes(k, chunks.count, tree, space)
-        first = chunks.start[i]
-        used[k] = _tree_rows(q0, q1, tree, space, weight, sink, first,
-                                    chunks.limit[i]) - first
+        k, q0, q1, first, limit = chunk_span(chunks, order[j], queries)
+        used[k] = _tree_rows(q0, q1, tree, space, weight, sink, first, limit) - first
 
 
 @njit(cache=True)
@@ -377,9 +372,8 @@ def _run(tree, space, weight, sink, chunks):
     if chunks.count > 1:
         _tree_chunks(tree, space, weight, sink, chunks)
     elif chunks.ids.shape[0] == 1:
-        q0, q1 = _nodes(0, 1, tree, space)
-        chunks.used[0] = _tree_rows(q0, q1, tree, space, weight, sink, chunks.start[0],
-                                    chunks.limit[0]) - chunks.start[0]
+        _, q0, q1, first, limit = chunk_span(chunks, 0, _queries(tree, space))
+        chunks.used[0] = _tree_rows(q0, q1, tree, space, weight, sink, first, limit) - first
 
 
 @njit(cache=True)
@@ -388,7 +382,8 @@ def _probe(k, count, tree, space, weight, sink):
     rows times the mean count of the samples of every :data:`_PROBE_STRIDE`-th of its query
     nodes (counted into an empty ``sink``, not stored)."""
     level = tree.depth - min(GROUP_LEVELS, tree.depth)
-    q0, q1 = _nodes(k, count, tree, space)
+    queries = _queries(tree, space)
+    q0, q1 = k * queries // count, (k + 1) * queries // count
     stride = max(1, min((q1 - q0), _PROBE_STRIDE))
     hits = 0
     samples = 0
