@@ -12,8 +12,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from .primitives import (CELL_SLACK, add_axis_squares, chunk_regions, chunk_span, settle,
-                         sink_with, stable_offsets, store_hits)
+from .primitives import (CELL_SLACK, add_axis_squares, chunk_regions, even_bounds, settle,
+                         sink_parts, sink_with, stable_offsets, store_hits)
 
 __all__ = ["GRID_MAX_DIM", "Grid", "Layout", "cell_runs_last_axis", "grid_csr", "grid_layout",
            "grid_sort", "grid_sort_parallel", "layout", "python_grid_csr", "python_grid_layout",
@@ -210,7 +210,7 @@ def _most_candidates(p0, p1, grid, tiling, coord, run_lo, run_hi):
     return most
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gather(c, grid, tiling, scratch, cand, cand_x):
     """The candidates of cell c's rows (:func:`_cell_runs`) into ``cand`` and their
     coordinates into ``cand_x``; returns their number."""
@@ -221,29 +221,44 @@ def _gather(c, grid, tiling, scratch, cand, cand_x):
         for q in range(run_lo[r], run_hi[r]):
             cand[m] = q
             m += 1
-    for ax in range(grid.xt.shape[0]):
+    xt = grid.xt
+    for ax in range(xt.shape[0]):
         for k in range(m):
-            cand_x[ax, k] = grid.xt[ax, cand[k]]
+            cand_x[ax, k] = xt[ax, cand[k]]
     return m
 
 
 @njit(cache=True)
 def _grid_rows(p0, p1, grid, space, weight, sink, pos, limit):
-    """Rows p0..p1-1 of the graph (rows sorted by cell): every q within d_max of p, from the
-    3**G cells around p's cell (:func:`_cell_runs`; cells of side >= d_max), in that order.
+    """Rows p0..p1-1 of the graph into ``sink`` from ``pos`` on while they fit below
+    ``limit`` (:func:`_fill_rows`); returns ``pos`` plus the number of hits (stored or not)."""
+    nbr, values, wsum = sink_parts(sink)
+    return _fill_rows((p0, p1, pos, limit), grid, space, weight, sink.counts, nbr, values, wsum)
+
+
+@njit(cache=True)
+def _fill_rows(span, grid, space, weight, counts, nbr, values, wsum):
+    """Rows p0..p1-1 of ``span = (p0, p1, pos, limit)`` (rows sorted by cell): every q within
+    d_max of p, from the 3**G cells around p's cell (:func:`_cell_runs`; cells of side
+    >= d_max), in that order.
 
     The candidates' coordinates are gathered once per cell, then each sample of the cell
     tests them all in one loop that vectorizes: squared distances summed axis by axis (the
     same floats as :func:`~.primitives.distance2`), hits compacted branch-free (a third of the
     tests hit, at random: a branch would mispredict). counts[p] gets p's degree; a row's hits
-    go to the sink from ``pos`` on if they fit below ``limit`` (:func:`~.primitives.store_hits`).
-    Returns ``pos`` plus the number of hits (stored or not)."""
-    dim = grid.xt.shape[0]
+    are stored from ``pos`` on if they fit below ``limit`` (:func:`~.primitives.store_hits`:
+    the arrays of :func:`~.primitives.sink_parts` are arguments here, so that numba compiles
+    only the store of the sink's kind). Returns ``pos`` plus the number of hits (stored or
+    not)."""
+    p0, p1, pos, limit = span
+    xt, cell_of = grid.xt, grid.cell_of  # locals: no tuple lookups in the loops
+    extent, tiling, d2_max, set_size = space
+    dim = xt.shape[0]
     g = grid.ncell.shape[0]
     most_runs = 2 * 3 ** (g - 1)
     scratch = (np.empty(g, np.int64), np.empty(most_runs, np.int64),
                np.empty(most_runs, np.int64))
-    most = _most_candidates(p0, p1, grid, space.tiling, *scratch)
+    most = _most_candidates(p0, p1, grid, tiling, *scratch)
     cand_x = np.empty((dim, most))
     cand = np.empty(most, np.int64)
     d2 = np.empty(most)
@@ -252,33 +267,32 @@ def _grid_rows(p0, p1, grid, space, weight, sink, pos, limit):
     m = 0
     c = -1
     for p in range(p0, p1):
-        if grid.cell_of[p] != c:
-            c = grid.cell_of[p]
-            m = _gather(c, grid, space.tiling, scratch, cand, cand_x)
+        if cell_of[p] != c:
+            c = cell_of[p]
+            m = _gather(c, grid, tiling, scratch, cand, cand_x)
         for ax in range(dim):
-            add_axis_squares(d2, cand_x[ax], grid.xt[ax, p], 0, m, space.extent[ax],
-                             space.tiling, ax == 0)
+            add_axis_squares(d2, cand_x[ax], xt[ax, p], 0, m, extent[ax], tiling, ax == 0)
         hits = 0
         for k in range(m):
             hit[hits] = cand[k]
             hit_d2[hits] = d2[k]
-            hits += (d2[k] <= space.d2_max) & (cand[k] != p)
-        sink.counts[p] = hits
+            hits += (d2[k] <= d2_max) & (cand[k] != p)
+        counts[p] = hits
         if pos + hits <= limit:
-            store_hits(sink, pos, p, hit, hit_d2, hits, weight, space.set_size)
+            store_hits(nbr, values, wsum, pos, p, hit, hit_d2, hits, weight, set_size)
         pos += hits
     return pos
 
 
 @njit(cache=True, parallel=True)
 def _grid_chunks(grid, space, weight, sink, chunks):
-    """:func:`_grid_rows` of the chunks of rows ``chunks.ids`` in parallel, each storing from
-    its start below its limit and counting its edges into ``used`` (more than fit: rerun)."""
-    n = grid.xt.shape[1]
+    """:func:`_grid_rows` of every chunk of rows in parallel, each storing from its start
+    below its limit and counting its edges into ``used``."""
     used = chunks.used  # a local: numba drops stores into a tuple's array inside prange
-    for i in prange(chunks.ids.shape[0]):
-        k, p0, p1, first, limit = chunk_span(chunks, i, n)
-        used[k] = _grid_rows(p0, p1, grid, space, weight, sink, first, limit) - first
+    for k in prange(used.shape[0]):
+        at = chunks.start[k]
+        used[k] = _grid_rows(chunks.first[k], chunks.end[k], grid, space, weight, sink, at,
+                             chunks.limit[k]) - at
 
 
 @njit(cache=True)
@@ -295,11 +309,12 @@ def grid_csr(grid, space, weight, sink, chunks):
     total = 0
     for p in probe:
         total += _grid_rows(p, p + 1, grid, space, weight, empty, 0, 0)
-    plan = chunk_regions(np.full(chunks, total / probe.shape[0] * n / chunks))
+    plan = chunk_regions(even_bounds(n, chunks),
+                         np.full(chunks, total / probe.shape[0] * n / chunks))
     sink = sink_with(sink, plan.limit[chunks - 1])
     _grid_chunks(grid, space, weight, sink, plan)
     sink, again = settle(sink, plan)
-    if again.ids.shape[0] > 0:
+    if again.used.shape[0] > 0:
         _grid_chunks(grid, space, weight, sink, again)
     counts = sink.counts
     for p in range(1, n):

@@ -15,10 +15,11 @@ Grouped parameters (numba named tuples, built by the small helpers below):
   one float or one per set;
 - a sink, the output kind: :data:`Distances`, :data:`Quantized` (row numbers with distances or
   quantized weights) or :data:`Offsets` (row offsets with per-row weight sums), each with the
-  per-row ``counts``; the functions of a sink (:func:`store_hits`, :func:`copy_edges`, ...)
-  are chosen by its type when compiled;
-- :data:`Chunks` ``(count, ids, start, limit, used)``: which of ``count`` chunks run, where
-  each stores and how many edges each found.
+  per-row ``counts``; the functions of a sink (:func:`sink_parts`, :func:`copy_edges`, ...)
+  are chosen by its type when compiled, and hot loops take its arrays as arguments
+  (:func:`store_hits`), so that numba compiles only the branch of its kind;
+- :data:`Chunks` ``(first, end, start, limit, used)``: the rows first..end-1 of each chunk,
+  where it stores and how many edges it found.
 """
 
 from __future__ import annotations
@@ -35,11 +36,11 @@ from ..weights import quantized_default_weight
 
 __all__ = [
     "CELL_SLACK", "Chunks", "Distances", "Offsets", "Quantized", "Space", "Weight",
-    "add_axis_squares", "add_pair", "chunk_regions", "chunk_span", "copy_edges", "distance2",
-    "edge_values", "half_weights", "max_degree", "mirror_pairs", "move_left", "neighbor_row",
-    "offset", "pair_weight", "parallel_chunks", "quantized_pair_weight", "quantized_weights",
-    "set_weight", "settle", "sink_for", "sink_with", "sort_chunks", "space", "squared_threshold",
-    "stable_offsets", "store_hits", "trimmed", "weight", "weight_sum",
+    "add_axis_squares", "add_pair", "chunk_regions", "copy_edges", "distance2", "edge_value",
+    "edge_values", "even_bounds", "half_weights", "max_degree", "mirror_pairs", "move_left",
+    "neighbor_row", "offset", "pair_weight", "parallel_chunks", "quantized_pair_weight",
+    "set_weight", "settle", "sink_for", "sink_parts", "sink_with", "sort_chunks", "space",
+    "squared_threshold", "stable_offsets", "store_hits", "trimmed", "weight", "weight_sum",
 ]
 
 # Cells and sweep windows are made this much wider than d_max, so rounding can never put two
@@ -55,7 +56,7 @@ Weight = namedtuple("Weight", ["d_max", "d_min", "alpha", "scale"])
 Distances = namedtuple("Distances", ["counts", "nbr", "dist"])
 Quantized = namedtuple("Quantized", ["counts", "nbr", "quantized"])
 Offsets = namedtuple("Offsets", ["counts", "nbr", "wsum"])
-Chunks = namedtuple("Chunks", ["count", "ids", "start", "limit", "used"])
+Chunks = namedtuple("Chunks", ["first", "end", "start", "limit", "used"])
 
 
 def space(extent: np.ndarray, tiling: bool, d_max: float, set_size: int) -> Space:
@@ -151,6 +152,16 @@ def set_weight(weight, k):
     return Weight(weight.d_max, weight.d_min, weight.alpha, weight.scale[k])
 
 
+@njit(cache=True, inline="always")
+def edge_value(weight, k, d2):
+    """The value an edge of set k at squared distance ``d2`` stores: the distance without a
+    weight (None: numba compiles that branch alone), else its quantized weight, as a float
+    (numba types both branches there; the integer, below 2**31, is exact)."""
+    if weight is None:
+        return math.sqrt(d2)
+    return float(pair_weight(set_weight(weight, k), d2))
+
+
 @njit(cache=True)
 def weight_sum(d2, hits, weight):
     """``sum_h rint(w(sqrt(d2[h])) * scale)`` over the first ``hits`` squared distances. Its
@@ -159,13 +170,6 @@ def weight_sum(d2, hits, weight):
     for h in range(hits):
         total += pair_weight(weight, d2[h])
     return total
-
-
-@njit(cache=True)
-def quantized_weights(d2, hits, weight, quantized, pos):
-    """quantized[pos + h] = ``rint(w(sqrt(d2[h])) * scale)`` for the first ``hits``."""
-    for h in range(hits):
-        quantized[pos + h] = pair_weight(weight, d2[h])
 
 
 @njit(cache=True, inline="always")
@@ -291,37 +295,40 @@ def _sink_class(sink):
     return getattr(sink, "instance_class", None)
 
 
-def store_hits(sink, pos, p, hit, hit_d2, hits, weight, set_size):
-    """Row p's ``hits`` neighbours (rows ``hit``, squared distances ``hit_d2``) into ``sink``
-    from ``pos`` on: row numbers with distances or quantized weights (with the scale of p's
-    set), or offsets with their weight sum in ``wsum[p]``. Compiled code only."""
+def sink_parts(sink):
+    """``(nbr, values, wsum)`` of a sink: its per-edge values (distances or weights) and its
+    per-row weight sums, None for what its kind lacks. Compiled code only."""
     raise NotImplementedError
 
 
-@overload(store_hits)
-def _store_hits(sink, pos, p, hit, hit_d2, hits, weight, set_size):
+@overload(sink_parts)
+def _sink_parts(sink):
     kind = _sink_class(sink)
     if kind is Distances:
-        def impl(sink, pos, p, hit, hit_d2, hits, weight, set_size):
-            for h in range(hits):
-                sink.nbr[pos + h] = hit[h]
-            for h in range(hits):
-                sink.dist[pos + h] = math.sqrt(hit_d2[h])
-        return impl
+        return lambda sink: (sink.nbr, sink.dist, None)
     if kind is Quantized:
-        def impl(sink, pos, p, hit, hit_d2, hits, weight, set_size):
-            for h in range(hits):
-                sink.nbr[pos + h] = hit[h]
-            quantized_weights(hit_d2, hits, set_weight(weight, p // set_size), sink.quantized,
-                              pos)
-        return impl
+        return lambda sink: (sink.nbr, sink.quantized, None)
     if kind is Offsets:
-        def impl(sink, pos, p, hit, hit_d2, hits, weight, set_size):
-            for h in range(hits):
-                sink.nbr[pos + h] = offset(hit[h], p, set_size)
-            sink.wsum[p] = weight_sum(hit_d2, hits, set_weight(weight, p // set_size))
-        return impl
+        return lambda sink: (sink.nbr, None, sink.wsum)
     return None
+
+
+@njit(cache=True, inline="always")
+def store_hits(nbr, values, wsum, pos, p, hit, hit_d2, hits, weight, set_size):
+    """Row p's ``hits`` neighbours (rows ``hit``, squared distances ``hit_d2``) into the
+    arrays of :func:`sink_parts` from ``pos`` on: row numbers with their values
+    (:func:`edge_value`), or, with ``wsum``, offsets with their weight sum in ``wsum[p]``
+    (numba drops the branches of arguments that are None, and only those)."""
+    if wsum is None:
+        if values is not None:
+            k = p // set_size
+            for h in range(hits):
+                nbr[pos + h] = hit[h]
+                values[pos + h] = edge_value(weight, k, hit_d2[h])
+    else:
+        for h in range(hits):
+            nbr[pos + h] = offset(hit[h], p, set_size)
+        wsum[p] = weight_sum(hit_d2, hits, set_weight(weight, p // set_size))
 
 
 def sink_with(sink, size):
@@ -395,43 +402,59 @@ def _trimmed(sink, size):
 
 
 @njit(cache=True)
-def chunk_regions(expected):
-    """:data:`Chunks` of every chunk, chunk k storing from its region's start below its
-    limit, the regions sized from ``expected[k]`` (its probed number of edges) with the one
-    slack and margin of all builders."""
+def even_bounds(n, count):
+    """Row boundaries of ``count`` chunks of n rows as equal as can be (count + 1 entries)."""
+    return np.arange(count + 1) * n // count
+
+
+@njit(cache=True)
+def chunk_regions(bounds, expected):
+    """:data:`Chunks` of rows ``bounds[k]..bounds[k+1]-1`` for every k, chunk k storing from
+    its region's start below its limit, the regions sized from ``expected[k]`` (its probed
+    number of edges) with the one slack and margin of all builders."""
     count = expected.shape[0]
     region = np.zeros(count + 1, np.int64)
     for k in range(count):
         region[k + 1] = region[k] + int(_SLACK * expected[k]) + _MARGIN
-    return Chunks(count, np.arange(count), region[:-1], region[1:],
+    return Chunks(bounds[:-1].copy(), bounds[1:].copy(), region[:-1], region[1:],
                   np.zeros(count, np.int64))
 
 
-@njit(cache=True, inline="always")
-def chunk_span(chunks, i, n):
-    """Entry i of ``chunks``: ``(k, first, end, start, limit)``, chunk k's items first..end-1
-    of n (equal chunks) and where it stores."""
-    k = chunks.ids[i]
-    return (k, k * n // chunks.count, (k + 1) * n // chunks.count, chunks.start[i],
-            chunks.limit[i])
+@njit(cache=True)
+def _stored_prefix(counts, first, end, room):
+    """``(row, kept)``: the rows first..row-1 whose edges (``counts``) fit in ``room`` entries
+    together, the first row that does not, and their number of edges."""
+    kept = 0
+    row = first
+    while row < end and kept + counts[row] <= room:
+        kept += counts[row]
+        row += 1
+    return row, kept
 
 
 @njit(cache=True)
 def settle(sink, chunks):
-    """After every chunk ran into its region: ``(sink, again)``, the edges of the chunks that
-    fit moved together in chunk order (in place, or into exact arrays where some chunk found
-    more edges than its region holds) and ``again`` the :data:`Chunks` of those that did not,
-    each to run once more into its exact place in the returned sink."""
-    count = chunks.count
+    """After every chunk ran into its region: ``(sink, again)``, the stored edges moved
+    together in row order (in place, or into exact arrays where some chunk found more edges
+    than its region holds) and ``again`` the :data:`Chunks` of the rows still to store. Every
+    builder stores a chunk's rows in order while their edges fit (a row's edges end at or
+    below the limit), so a chunk that overflowed kept the rows of :func:`_stored_prefix`; it
+    resumes from the next one, at its exact place in the returned sink."""
+    count = chunks.used.shape[0]
     final = np.zeros(count + 1, np.int64)
     final[1:] = np.cumsum(chunks.used)
-    over = chunks.used > chunks.limit - chunks.start
-    target = sink_with(sink, final[count]) if np.any(over) else sink
-    for k in range(count):  # regions start at or after their compacted place: move left
-        if not over[k]:
-            copy_edges(sink, target, chunks.start[k], final[k], chunks.used[k])
-    redo = np.flatnonzero(over)
-    again = Chunks(count, redo, final[redo], final[redo + 1], chunks.used)
+    room = chunks.limit - chunks.start
+    over = np.flatnonzero(chunks.used > room)
+    resume = chunks.end.copy()
+    kept = chunks.used.copy()
+    for k in over:
+        resume[k], kept[k] = _stored_prefix(sink.counts, chunks.first[k], chunks.end[k],
+                                            room[k])
+    target = sink_with(sink, final[count]) if over.shape[0] > 0 else sink
+    for k in range(count):  # in place, regions start at or after their compacted place
+        copy_edges(sink, target, chunks.start[k], final[k], kept[k])
+    again = Chunks(resume[over], chunks.end[over], final[over] + kept[over], final[over + 1],
+                   np.zeros(over.shape[0], np.int64))
     return trimmed(target, final[count]), again
 
 

@@ -11,8 +11,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from .primitives import (CELL_SLACK, Distances, add_axis_squares, chunk_regions, chunk_span,
-                         edge_values, mirror_pairs, settle, sink_with)
+from .primitives import (CELL_SLACK, Distances, add_axis_squares, chunk_regions, edge_values,
+                         even_bounds, mirror_pairs, settle, sink_with)
 
 __all__ = ["Sweep", "python_sweep_graph", "sweep_graph", "sweep_half"]
 
@@ -85,24 +85,25 @@ def _sweep_range(p0, p1, sweep, space, sink, pos, limit):
 
 @njit(cache=True, parallel=True)
 def _sweep_chunks(sweep, space, sink, chunks):
-    """:func:`_sweep_range` of the chunks of samples ``chunks.ids`` in parallel, each storing
-    from its start below its limit and counting its pairs into ``used``."""
-    n = sweep.xt.shape[1]
+    """:func:`_sweep_range` of every chunk of samples in parallel, each storing from its start
+    below its limit and counting its pairs into ``used``."""
     used = chunks.used  # a local: numba drops stores into a tuple's array inside prange
-    for i in prange(chunks.ids.shape[0]):
-        k, p0, p1, first, limit = chunk_span(chunks, i, n)
-        used[k] = _sweep_range(p0, p1, sweep, space, sink, first, limit) - first
+    for k in prange(used.shape[0]):
+        at = chunks.start[k]
+        used[k] = _sweep_range(chunks.first[k], chunks.end[k], sweep, space, sink, at,
+                               chunks.limit[k]) - at
 
 
 @njit(cache=True)
 def _run(sweep, space, sink, chunks):
     """:func:`_sweep_chunks`, serially for a single chunk (also inside another parallel
     loop)."""
-    if chunks.count > 1:
+    if chunks.used.shape[0] > 1:
         _sweep_chunks(sweep, space, sink, chunks)
-    elif chunks.ids.shape[0] == 1:
-        _, p0, p1, first, limit = chunk_span(chunks, 0, sweep.xt.shape[1])
-        chunks.used[0] = _sweep_range(p0, p1, sweep, space, sink, first, limit) - first
+    elif chunks.used.shape[0] == 1:
+        at = chunks.start[0]
+        chunks.used[0] = _sweep_range(chunks.first[0], chunks.end[0], sweep, space, sink, at,
+                                      chunks.limit[0]) - at
 
 
 @njit(cache=True)
@@ -117,7 +118,8 @@ def sweep_half(sweep, space, sink, chunks):
     total = 0
     for p in probe:
         total += _sweep_range(p, p + 1, sweep, space, empty, 0, 0)
-    plan = chunk_regions(np.full(chunks, total / probe.shape[0] * n / chunks))
+    plan = chunk_regions(even_bounds(n, chunks),
+                         np.full(chunks, total / probe.shape[0] * n / chunks))
     sink = sink_with(sink, plan.limit[chunks - 1])
     _run(sweep, space, sink, plan)
     sink, again = settle(sink, plan)

@@ -33,8 +33,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from .primitives import (add_axis_squares, chunk_regions, chunk_span, mirror_pairs, settle,
-                         sink_for, sink_with, store_hits)
+from .primitives import (add_axis_squares, chunk_regions, edge_value, mirror_pairs, settle,
+                         sink_for, sink_with)
 
 __all__ = ["GROUP_LEVELS", "LEAF_SIZE", "Tree", "build_trees", "python_tree_graph", "tree_depth",
            "tree_graph"]
@@ -50,8 +50,10 @@ _PROBE_STRIDE = 16
 #: The trees of all sets: ``xt`` (D, n) the coordinates in leaf order, transposed; ``xb``
 #: (D, K B LEAF_SIZE) the same, set k's block c from (k B + c) LEAF_SIZE on, padded with
 #: infinity (never within d_max); ``lo``/``hi`` the nodes' boxes (:func:`build_trees`);
-#: ``depth`` the levels of each set's tree.
-Tree = namedtuple("Tree", ["xt", "xb", "lo", "hi", "depth"])
+#: ``depth`` the levels of each set's tree; ``node_rows`` the first row of every query node
+#: (node t: node t mod 2**level of level depth - GROUP_LEVELS of set t // 2**level's tree),
+#: then n.
+Tree = namedtuple("Tree", ["xt", "xb", "lo", "hi", "depth", "node_rows"])
 # One query node's buffers: its candidate leaves' blocks and boxes, the walk's stack, one
 # sample's box bounds and near blocks, one block's squared distances and hits.
 _Scratch = namedtuple("_Scratch", ["leaves", "box_lo", "box_hi", "stack", "stack_level",
@@ -213,9 +215,8 @@ def _scratch(depth, dim):
 
 @njit(cache=True)
 def _candidate_leaves(t, tree, space, s):
-    """The leaves from query node t's first on whose boxes lie within d_max of its box
-    (node t: node t mod 2**level of level depth - GROUP_LEVELS of set t // 2**level's tree):
-    their blocks into ``s.leaves``, their boxes into ``s.box_lo``/``s.box_hi``; returns how
+    """The leaves from query node t's first on whose boxes lie within d_max of its box: their
+    blocks into ``s.leaves``, their boxes into ``s.box_lo``/``s.box_hi``; returns how
     many. Node j of level l holds the leaves from j 2**(depth - l) to
     (j + 1) 2**(depth - l) - 1."""
     depth = tree.depth
@@ -255,7 +256,7 @@ def _candidate_leaves(t, tree, space, s):
     return found
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _near_blocks(p, found, tree, space, s):
     """The candidate blocks (:func:`_candidate_leaves`) whose boxes lie within d_max of
     sample p, from p's own block on, into ``s.near``; returns how many. The bounds of all
@@ -278,14 +279,10 @@ def _near_blocks(p, found, tree, space, s):
 
 
 @njit(cache=True, inline="always")
-def _block_hits(p, block, tree, space, s):
-    """The samples q > p of set p's block ``block`` within d_max of p: their rows into
-    ``s.cand``, their squared distances (summed in axis order, the same floats as
-    everywhere) into ``s.cand_d2``; returns how many."""
-    k = p // space.set_size
-    blocks = (space.set_size + LEAF_SIZE - 1) // LEAF_SIZE
-    q0 = k * space.set_size + block * LEAF_SIZE
-    slot = (k * blocks + block) * LEAF_SIZE
+def _block_hits(p, q0, slot, tree, space, s):
+    """The samples q > p of the block of rows q0.. (at ``slot`` in ``tree.xb``) within d_max
+    of p: their rows into ``s.cand``, their squared distances (summed in axis order, the same
+    floats as everywhere) into ``s.cand_d2``; returns how many."""
     acc = s.acc
     for ax in range(tree.xt.shape[0]):
         add_axis_squares(acc, tree.xb[ax], tree.xt[ax, p], slot, LEAF_SIZE, space.extent[ax],
@@ -304,23 +301,34 @@ def _block_hits(p, block, tree, space, s):
 
 
 @njit(cache=True)
-def _tree_rows(g0, g1, tree, space, weight, sink, pos, limit):
-    """Rows of the samples of query nodes g0..g1-1, in leaf order: every q > p within d_max
-    (the half of the pairs that :func:`~.primitives.mirror_pairs` completes), in increasing
-    q. counts[p] gets p's number of such q; hits are stored from ``pos`` on while they fit
-    below ``limit`` (a block's hits all or none, and none after the first that does not
-    fit). Returns ``pos`` plus the number of hits (stored or not)."""
-    level = tree.depth - min(GROUP_LEVELS, tree.depth)
+def _tree_rows(r0, r1, tree, space, weight, sink, pos, limit):
+    """Rows r0..r1-1 (samples in leaf order): every q > p within d_max (the half of the pairs
+    that :func:`~.primitives.mirror_pairs` completes), in increasing q, one walk of the tree
+    per query node. counts[p] gets p's number of such q; hits are stored from ``pos`` on
+    while they fit below ``limit`` (a block's hits all or none, and none after the first that
+    does not fit). Returns ``pos`` plus the number of hits (stored or not)."""
+    if r1 <= r0:
+        return pos
     s = _scratch(tree.depth, tree.xt.shape[0])
-    for t in range(g0, g1):
+    node_rows = tree.node_rows
+    nbr, values = sink[1], sink[2]  # row numbers and distances or weights
+    blocks = (space.set_size + LEAF_SIZE - 1) // LEAF_SIZE
+    for t in range(np.searchsorted(node_rows, r0, side="right") - 1, node_rows.shape[0] - 1):
+        if node_rows[t] >= r1:
+            break
         found = _candidate_leaves(t, tree, space, s)
-        for p in range(_start(t, level, space.set_size), _end(t, level, space.set_size)):
+        k = node_rows[t] // space.set_size  # the node's set
+        for p in range(max(node_rows[t], r0), min(node_rows[t + 1], r1)):
             n_near = _near_blocks(p, found, tree, space, s)
             row = pos
             for h in range(n_near):
-                hits = _block_hits(p, s.near[h], tree, space, s)
+                block = s.near[h]
+                hits = _block_hits(p, k * space.set_size + block * LEAF_SIZE,
+                                   (k * blocks + block) * LEAF_SIZE, tree, space, s)
                 if hits > 0 and pos + hits <= limit:
-                    store_hits(sink, pos, p, s.cand, s.cand_d2, hits, weight, space.set_size)
+                    for i in range(hits):
+                        nbr[pos + i] = s.cand[i]
+                        values[pos + i] = edge_value(weight, k, s.cand_d2[i])
                 pos += hits
             sink.counts[p] = pos - row
     return pos
@@ -346,61 +354,53 @@ def _spread_order(tasks):
     return order
 
 
-@njit(cache=True, inline="always")
-def _queries(tree, space):
-    """The number of query nodes of all sets."""
-    return (tree.xt.shape[1] // space.set_size) << (tree.depth - min(GROUP_LEVELS, tree.depth))
-
-
 @njit(cache=True, parallel=True)
 def _tree_chunks(tree, space, weight, sink, chunks):
-    """:func:`_tree_rows` of the chunks ``chunks.ids`` in parallel, each storing from its
-    start below its limit and counting its pairs into ``used``. The chunks run in
-    :func:`_spread_order` (each stores into its own region: the result is the same)."""
-    order = _spread_order(chunks.ids.shape[0])
-    queries = _queries(tree, space)
+    """:func:`_tree_rows` of every chunk in parallel, each storing from its start below its
+    limit and counting its pairs into ``used``. The chunks run in :func:`_spread_order`
+    (each stores into its own region: the result is the same)."""
     used = chunks.used  # a local: numba drops stores into a tuple's array inside prange
-    for j in prange(chunks.ids.shape[0]):
-        k, q0, q1, first, limit = chunk_span(chunks, order[j], queries)
-        used[k] = _tree_rows(q0, q1, tree, space, weight, sink, first, limit) - first
+    order = _spread_order(used.shape[0])
+    for j in prange(used.shape[0]):
+        k = order[j]
+        at = chunks.start[k]
+        used[k] = _tree_rows(chunks.first[k], chunks.end[k], tree, space, weight, sink, at,
+                             chunks.limit[k]) - at
 
 
 @njit(cache=True)
 def _run(tree, space, weight, sink, chunks):
     """:func:`_tree_chunks`, serially for a single chunk (also inside another parallel
     loop)."""
-    if chunks.count > 1:
+    if chunks.used.shape[0] > 1:
         _tree_chunks(tree, space, weight, sink, chunks)
-    elif chunks.ids.shape[0] == 1:
-        _, q0, q1, first, limit = chunk_span(chunks, 0, _queries(tree, space))
-        chunks.used[0] = _tree_rows(q0, q1, tree, space, weight, sink, first, limit) - first
+    elif chunks.used.shape[0] == 1:
+        at = chunks.start[0]
+        chunks.used[0] = _tree_rows(chunks.first[0], chunks.end[0], tree, space, weight, sink,
+                                    at, chunks.limit[0]) - at
 
 
 @njit(cache=True)
-def _probe(k, count, tree, space, weight, sink):
-    """The expected pairs of chunk k of ``count`` (each pair once, from its lower row): its
-    rows times the mean count of the samples of every :data:`_PROBE_STRIDE`-th of its query
-    nodes (counted into an empty ``sink``, not stored)."""
-    level = tree.depth - min(GROUP_LEVELS, tree.depth)
-    queries = _queries(tree, space)
-    q0, q1 = k * queries // count, (k + 1) * queries // count
-    stride = max(1, min((q1 - q0), _PROBE_STRIDE))
+def _probe(q0, q1, tree, space, weight, sink):
+    """The expected pairs of the rows of query nodes q0..q1-1 (each pair once, from its lower
+    row): their rows times the mean count of the samples of every :data:`_PROBE_STRIDE`-th
+    node (counted into an empty ``sink``, not stored)."""
+    rows = tree.node_rows
     hits = 0
     samples = 0
-    for t in range(q0, q1, stride):
-        hits += _tree_rows(t, t + 1, tree, space, weight, sink, 0, 0)
-        samples += _end(t, level, space.set_size) - _start(t, level, space.set_size)
-    rows = _end(q1 - 1, level, space.set_size) - _start(q0, level, space.set_size)
-    return hits / max(samples, 1) * rows
+    for t in range(q0, q1, max(1, min(q1 - q0, _PROBE_STRIDE))):
+        hits += _tree_rows(rows[t], rows[t + 1], tree, space, weight, sink, 0, 0)
+        samples += rows[t + 1] - rows[t]
+    return hits / max(samples, 1) * (rows[q1] - rows[q0])
 
 
 @njit(cache=True, parallel=True)
-def _probe_chunks(count, tree, space, weight, sink):
-    """:func:`_probe` of every chunk, in parallel: untiled, chunks near the faces of the box
-    have far fewer neighbours than central ones."""
-    expected = np.empty(count)
-    for k in prange(count):
-        expected[k] = _probe(k, count, tree, space, weight, sink)
+def _probe_chunks(nodes, tree, space, weight, sink):
+    """:func:`_probe` of the chunks of query nodes ``nodes[k]..nodes[k+1]-1``, in parallel:
+    untiled, chunks near the faces of the box have far fewer neighbours than central ones."""
+    expected = np.empty(nodes.shape[0] - 1)
+    for k in prange(nodes.shape[0] - 1):
+        expected[k] = _probe(nodes[k], nodes[k + 1], tree, space, weight, sink)
     return expected
 
 
@@ -415,7 +415,13 @@ def _trees(x, set_size):
     for k in range(x.shape[0] // set_size):
         xb[:, k * blocks * LEAF_SIZE:k * blocks * LEAF_SIZE + set_size] = \
             xt[:, k * set_size:(k + 1) * set_size]
-    return perm, Tree(xt, xb, lo, hi, depth)
+    level = depth - min(GROUP_LEVELS, depth)
+    queries = (x.shape[0] // set_size) << level
+    node_rows = np.empty(queries + 1, np.int64)
+    for t in range(queries):
+        node_rows[t] = _start(t, level, set_size)
+    node_rows[queries] = x.shape[0]
+    return perm, Tree(xt, xb, lo, hi, depth, node_rows)
 
 
 @njit(cache=True)
@@ -428,15 +434,16 @@ def tree_graph(x, space, weight, chunks):
     :func:`~.primitives.mirror_pairs` writes it into both rows."""
     n = x.shape[0]
     perm, tree = _trees(x, space.set_size)
-    level = tree.depth - min(GROUP_LEVELS, tree.depth)
-    chunks = max(1, min((n // space.set_size) << level, chunks))
+    queries = tree.node_rows.shape[0] - 1
+    chunks = max(1, min(queries, chunks))
+    nodes = np.arange(chunks + 1) * queries // chunks
     half_ptr = np.zeros(n + 1, np.int64)
     sink = sink_for(weight, half_ptr[1:])
     if chunks > 1:
-        expected = _probe_chunks(chunks, tree, space, weight, sink)
+        expected = _probe_chunks(nodes, tree, space, weight, sink)
     else:
-        expected = np.full(1, _probe(0, 1, tree, space, weight, sink))
-    plan = chunk_regions(expected)
+        expected = np.full(1, _probe(0, queries, tree, space, weight, sink))
+    plan = chunk_regions(tree.node_rows[nodes], expected)
     sink = sink_with(sink, plan.limit[chunks - 1])
     _run(tree, space, weight, sink, plan)
     sink, again = settle(sink, plan)
