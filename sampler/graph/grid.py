@@ -210,24 +210,6 @@ def _most_candidates(p0, p1, grid, tiling, coord, run_lo, run_hi):
     return most
 
 
-@njit(cache=True, inline="always")
-def _gather(c, grid, tiling, scratch, cand, cand_x):
-    """The candidates of cell c's rows (:func:`_cell_runs`) into ``cand`` and their
-    coordinates into ``cand_x``; returns their number."""
-    coord, run_lo, run_hi = scratch
-    runs = _cell_runs(c, grid.start, grid.ncell, tiling, coord, run_lo, run_hi)
-    m = 0
-    for r in range(runs):
-        for q in range(run_lo[r], run_hi[r]):
-            cand[m] = q
-            m += 1
-    xt = grid.xt
-    for ax in range(xt.shape[0]):
-        for k in range(m):
-            cand_x[ax, k] = xt[ax, cand[k]]
-    return m
-
-
 @njit(cache=True)
 def _grid_rows(p0, p1, grid, space, weight, sink, pos, limit):
     """Rows p0..p1-1 of the graph into ``sink`` from ``pos`` on while they fit below
@@ -242,10 +224,11 @@ def _fill_rows(span, grid, space, weight, counts, nbr, values, wsum):
     d_max of p, from the 3**G cells around p's cell (:func:`_cell_runs`; cells of side
     >= d_max), in that order.
 
-    The candidates' coordinates are gathered once per cell, then each sample of the cell
-    tests them all in one loop that vectorizes: squared distances summed axis by axis (the
-    same floats as :func:`~.primitives.distance2`), hits compacted branch-free (a third of the
-    tests hit, at random: a branch would mispredict). counts[p] gets p's degree; a row's hits
+    The candidates' coordinates are gathered once per cell (in this loop: a helper taking
+    its buffers in a tuple slows it), then each sample of the cell tests them all in one loop
+    that vectorizes: squared distances summed axis by axis (the same floats as
+    :func:`~.primitives.distance2`), hits compacted branch-free (a third of the tests hit, at
+    random: a branch would mispredict). counts[p] gets p's degree; a row's hits
     are stored from ``pos`` on if they fit below ``limit`` (:func:`~.primitives.store_hits`:
     the arrays of :func:`~.primitives.sink_parts` are arguments here, so that numba compiles
     only the store of the sink's kind). Returns ``pos`` plus the number of hits (stored or
@@ -256,9 +239,11 @@ def _fill_rows(span, grid, space, weight, counts, nbr, values, wsum):
     dim = xt.shape[0]
     g = grid.ncell.shape[0]
     most_runs = 2 * 3 ** (g - 1)
-    scratch = (np.empty(g, np.int64), np.empty(most_runs, np.int64),
-               np.empty(most_runs, np.int64))
-    most = _most_candidates(p0, p1, grid, tiling, *scratch)
+    coord = np.empty(g, np.int64)
+    run_lo = np.empty(most_runs, np.int64)
+    run_hi = np.empty(most_runs, np.int64)
+    most = _most_candidates(p0, p1, grid, tiling, coord, run_lo, run_hi)
+    start, ncell = grid.start, grid.ncell
     cand_x = np.empty((dim, most))
     cand = np.empty(most, np.int64)
     d2 = np.empty(most)
@@ -269,7 +254,15 @@ def _fill_rows(span, grid, space, weight, counts, nbr, values, wsum):
     for p in range(p0, p1):
         if cell_of[p] != c:
             c = cell_of[p]
-            m = _gather(c, grid, tiling, scratch, cand, cand_x)
+            runs = _cell_runs(c, start, ncell, tiling, coord, run_lo, run_hi)
+            m = 0
+            for r in range(runs):
+                for q in range(run_lo[r], run_hi[r]):
+                    cand[m] = q
+                    m += 1
+            for ax in range(dim):
+                for k in range(m):
+                    cand_x[ax, k] = xt[ax, cand[k]]
         for ax in range(dim):
             add_axis_squares(d2, cand_x[ax], xt[ax, p], 0, m, extent[ax], tiling, ax == 0)
         hits = 0
