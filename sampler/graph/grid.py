@@ -12,8 +12,9 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from .primitives import (CELL_SLACK, add_axis_squares, chunk_regions, even_bounds, settle,
-                         sink_parts, sink_with, stable_offsets, store_hits)
+from .primitives import (CELL_SLACK, add_axis_squares, chunk_regions, edge_value, even_bounds,
+                         offset, set_weight, settle, sink_parts, sink_with, stable_offsets,
+                         weight_sum)
 
 __all__ = ["GRID_MAX_DIM", "Grid", "Layout", "cell_runs_last_axis", "grid_csr", "grid_layout",
            "grid_sort", "grid_sort_parallel", "layout", "python_grid_csr", "python_grid_layout",
@@ -228,11 +229,13 @@ def _fill_rows(span, grid, space, weight, counts, nbr, values, wsum):
     its buffers in a tuple slows it), then each sample of the cell tests them all in one loop
     that vectorizes: squared distances summed axis by axis (the same floats as
     :func:`~.primitives.distance2`), hits compacted branch-free (a third of the tests hit, at
-    random: a branch would mispredict). counts[p] gets p's degree; a row's hits
-    are stored from ``pos`` on if they fit below ``limit`` (:func:`~.primitives.store_hits`:
-    the arrays of :func:`~.primitives.sink_parts` are arguments here, so that numba compiles
-    only the store of the sink's kind). Returns ``pos`` plus the number of hits (stored or
-    not)."""
+    random: a branch would mispredict). counts[p] gets p's degree; a row's hits are stored
+    from ``pos`` on if they fit below ``limit``: row numbers with ``values``
+    (:func:`~.primitives.edge_value`), or offsets with their weight sum in ``wsum[p]``. The
+    arrays of :func:`~.primitives.sink_parts` are arguments here, so that numba compiles only
+    the store of the sink's kind (it drops the branches of arguments that are None), in this
+    loop (an inlined store costs a fifth more). Returns ``pos`` plus the number of hits
+    (stored or not)."""
     p0, p1, pos, limit = span
     xt, cell_of = grid.xt, grid.cell_of  # locals: no tuple lookups in the loops
     extent, tiling, d2_max, set_size = space
@@ -272,7 +275,15 @@ def _fill_rows(span, grid, space, weight, counts, nbr, values, wsum):
             hits += (d2[k] <= d2_max) & (cand[k] != p)
         counts[p] = hits
         if pos + hits <= limit:
-            store_hits(nbr, values, wsum, pos, p, hit, hit_d2, hits, weight, set_size)
+            if wsum is None:  # row numbers and values
+                if values is not None:
+                    for h in range(hits):
+                        nbr[pos + h] = hit[h]
+                        values[pos + h] = edge_value(weight, p // set_size, hit_d2[h])
+            else:  # offsets and the row's weight sum
+                for h in range(hits):
+                    nbr[pos + h] = offset(hit[h], p, set_size)
+                wsum[p] = weight_sum(hit_d2, hits, set_weight(weight, p // set_size))
         pos += hits
     return pos
 

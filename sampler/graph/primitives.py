@@ -16,8 +16,8 @@ Grouped parameters (numba named tuples, built by the small helpers below):
 - a sink, the output kind: :data:`Distances`, :data:`Quantized` (row numbers with distances or
   quantized weights) or :data:`Offsets` (row offsets with per-row weight sums), each with the
   per-row ``counts``; the functions of a sink (:func:`sink_parts`, :func:`copy_edges`, ...)
-  are chosen by its type when compiled, and hot loops take its arrays as arguments
-  (:func:`store_hits`), so that numba compiles only the branch of its kind;
+  are chosen by its type when compiled, and hot loops take its arrays as arguments, so that
+  numba compiles only the branch of its kind;
 - :data:`Chunks` ``(first, end, start, limit, used)``: the rows first..end-1 of each chunk,
   where it stores and how many edges it found.
 """
@@ -40,7 +40,7 @@ __all__ = [
     "edge_values", "even_bounds", "half_weights", "max_degree", "mirror_pairs", "move_left",
     "neighbor_row", "offset", "pair_weight", "parallel_chunks", "quantized_pair_weight",
     "set_weight", "settle", "sink_for", "sink_parts", "sink_with", "sort_chunks", "space",
-    "squared_threshold", "stable_offsets", "store_hits", "trimmed", "weight", "weight_sum",
+    "squared_threshold", "stable_offsets", "trimmed", "weight", "weight_sum",
 ]
 
 # Cells and sweep windows are made this much wider than d_max, so rounding can never put two
@@ -311,24 +311,6 @@ def _sink_parts(sink):
     if kind is Offsets:
         return lambda sink: (sink.nbr, None, sink.wsum)
     return None
-
-
-@njit(cache=True, inline="always")
-def store_hits(nbr, values, wsum, pos, p, hit, hit_d2, hits, weight, set_size):
-    """Row p's ``hits`` neighbours (rows ``hit``, squared distances ``hit_d2``) into the
-    arrays of :func:`sink_parts` from ``pos`` on: row numbers with their values
-    (:func:`edge_value`), or, with ``wsum``, offsets with their weight sum in ``wsum[p]``
-    (numba drops the branches of arguments that are None, and only those)."""
-    if wsum is None:
-        if values is not None:
-            k = p // set_size
-            for h in range(hits):
-                nbr[pos + h] = hit[h]
-                values[pos + h] = edge_value(weight, k, hit_d2[h])
-    else:
-        for h in range(hits):
-            nbr[pos + h] = offset(hit[h], p, set_size)
-        wsum[p] = weight_sum(hit_d2, hits, set_weight(weight, p // set_size))
 
 
 def sink_with(sink, size):
