@@ -225,17 +225,16 @@ def _fill_rows(span, grid, space, weight, counts, nbr, values, wsum):
     d_max of p, from the 3**G cells around p's cell (:func:`_cell_runs`; cells of side
     >= d_max), in that order.
 
-    The candidates' coordinates are gathered once per cell (in this loop: a helper taking
-    its buffers in a tuple slows it), then each sample of the cell tests them all in one loop
-    that vectorizes: squared distances summed axis by axis (the same floats as
-    :func:`~.primitives.distance2`), hits compacted branch-free (a third of the tests hit, at
-    random: a branch would mispredict). counts[p] gets p's degree; a row's hits are stored
-    from ``pos`` on if they fit below ``limit``: row numbers with ``values``
+    The candidates' coordinates are gathered once per cell, then each sample of the cell
+    tests them all in one loop that vectorizes: squared distances summed axis by axis (the
+    same floats as :func:`~.primitives.distance2`), hits compacted branch-free (a third of the
+    tests hit, at random: a branch would mispredict). counts[p] gets p's degree; a row's hits
+    are stored from ``pos`` on if they fit below ``limit``: row numbers with ``values``
     (:func:`~.primitives.edge_value`), or offsets with their weight sum in ``wsum[p]``. The
     arrays of :func:`~.primitives.sink_parts` are arguments here, so that numba compiles only
-    the store of the sink's kind (it drops the branches of arguments that are None), in this
-    loop (an inlined store costs a fifth more). Returns ``pos`` plus the number of hits
-    (stored or not)."""
+    the store of the sink's kind (it drops the branches of arguments that are None). Gathering
+    and storing stay in this loop: a helper taking arrays counts references at every call.
+    Returns ``pos`` plus the number of hits (stored or not)."""
     p0, p1, pos, limit = span
     xt, cell_of = grid.xt, grid.cell_of  # locals: no tuple lookups in the loops
     extent, tiling, d2_max, set_size = space
