@@ -33,7 +33,8 @@ import numpy as np
 from . import arguments, checks, reference
 from .floor import FLOOR_SHARE, compact_rounds
 from .keys import initial_keys, key_bits, keys_fit
-from .neighbors import compact_graph, max_degree, neighbor_graph, parallel_chunks, sort_chunks
+from .graph import (compact_graph, max_degree, neighbor_graph, parallel_chunks, quantized_graph,
+                    sort_chunks)
 from .order import removal_order
 from .round_args import Weight, offset_graph
 from .rounds_numba import rounds
@@ -230,12 +231,10 @@ def _graph_stage(run_rounds):
         x = coords.reshape(k_sets * s, dim)
         lo, extent = _grid_box(x, tiling, lo, extent)
         if weight is None:
-            perm, indptr, nbr, q, _ = neighbor_graph(
-                x, s, lo, extent, tiling, d_max, default=True, d_min=d_min, alpha=alpha,
-                scale=np.full(k_sets, _DEFAULT_SCALE))
+            perm, indptr, nbr, q = quantized_graph(x, s, lo, extent, tiling, d_max, d_min,
+                                                   alpha, np.full(k_sets, _DEFAULT_SCALE))
         else:
-            perm, indptr, nbr, _, dist = neighbor_graph(x, s, lo, extent, tiling, d_max,
-                                                        default=False)
+            perm, indptr, nbr, dist = neighbor_graph(x, s, lo, extent, tiling, d_max)
             rows = np.repeat(np.arange(k_sets * s), np.diff(indptr))
             flat_ids = ids.ravel()[perm]
             w = pair_weights(weight, dist, flat_ids[rows], flat_ids[nbr], d_max)

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .keys import key_bits
-from .neighbors import neighbor_row, quantized_pair_weight
+from .graph import neighbor_row, quantized_pair_weight
 from .round_args import row_graph
 from .rounds_numba import rounds_on_keys
 
@@ -28,7 +28,7 @@ def compact_rounds(key, graph, weight, count, bits, chunks, floor_share):
     """The rounds on initial keys ``key`` (:func:`sampler.keys.initial_keys`) of a compact
     :data:`~sampler.round_args.Graph` (:func:`~sampler.round_args.offset_graph`), overwritten
     with the removal keys (-1: not removed); each removed sample's contributions are
-    recomputed with :func:`~sampler.neighbors.quantized_pair_weight` (``weight``), the same
+    recomputed with :func:`~sampler.graph.quantized_pair_weight` (``weight``), the same
     integers the graph summed.
 
     The rounds start with a floor per set, a guess at the key T of the set's ``count``-th

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import move_left, neighbor_row, quantized_pair_weight
+from .graph import move_left, neighbor_row, quantized_pair_weight
 
 #: Rounds with fewer active samples (and counts of fewer pending ones) run serially: a
 #: parallel launch costs more than they do, much more on a busy machine.

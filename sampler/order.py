@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import stable_offsets
+from .graph import stable_offsets
 
 # Digits of the radix sort of removal keys: 11 bits, 5 passes for keys below 2**55.
 _DIGIT_BITS = 11

@@ -39,7 +39,7 @@ def candidate_pairs(x: np.ndarray, lo: np.ndarray, extent: np.ndarray, tiling: b
     pairs = tree.query_pairs(d_max * _SEARCH_SLACK, output_type="ndarray")
     i, j = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
     acc = np.zeros(len(i))
-    for ax in range(x.shape[1]):  # the distance formula of sampler.neighbors, axis by axis
+    for ax in range(x.shape[1]):  # the distance formula of sampler.graph, axis by axis
         t = np.abs(x[i, ax] - x[j, ax])
         if tiling:
             t = np.minimum(t, extent[ax] - t)

@@ -10,13 +10,14 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-#: The default pair weight's parameters (:func:`sampler.neighbors.quantized_pair_weight`).
-Weight = namedtuple("Weight", ["d_max", "d_min", "alpha", "scale"])
+# The default pair weight's parameters (:func:`sampler.graph.quantized_pair_weight`): the
+# graphs' tuple, so that both layers pass one type.
+from .graph.primitives import Weight
 
 #: A CSR graph of the rounds: row r's edges ``indptr[r]..indptr[r+1]-1``. Either ``nbr`` holds
 #: row numbers and ``q_transposed[e]`` what row r contributes to ``nbr[e]`` (``relative`` 0),
-#: or the graph is compact (:func:`sampler.neighbors.compact_graph`: ``relative`` the set
-#: size, ``nbr`` offsets, see :func:`~sampler.neighbors.neighbor_row`) and the contributions
+#: or the graph is compact (:func:`sampler.graph.compact_graph`: ``relative`` the set
+#: size, ``nbr`` offsets, see :func:`~sampler.graph.neighbor_row`) and the contributions
 #: are recomputed from the transposed coordinates ``xt`` in the box ``extent`` (``tiling``).
 Graph = namedtuple("Graph", ["indptr", "nbr", "q_transposed", "relative", "xt", "extent",
                              "tiling"])

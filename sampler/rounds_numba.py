@@ -15,7 +15,7 @@ from numba import njit, prange
 
 from .keys import pack_keys
 from .maxima import PARALLEL_MIN, close_gaps, local_maxima, push, push_parts
-from .neighbors import neighbor_row, quantized_pair_weight
+from .graph import neighbor_row, quantized_pair_weight
 from .round_args import State, Weight, row_graph
 
 # The stop test's state: ``pending[:n_pending]`` the removed rows whose keys are not yet above

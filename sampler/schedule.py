@@ -15,12 +15,12 @@ import numpy as np
 from numba import njit, prange
 
 from .keys import key_bits, keys_fit
-from .neighbors import max_degree, set_graph, set_rows, squared_threshold
+from .graph import max_degree, set_graph, set_rows, squared_threshold
 from .rounds_numba import row_rounds
 from .sequential import sequential
 
 #: The stages: stage t keeps ``targets[t]`` of the previous stage's survivors with
-#: ``d_maxs[t]`` (``d2_maxs[t]`` its :func:`~sampler.neighbors.squared_threshold`); the
+#: ``d_maxs[t]`` (``d2_maxs[t]`` its :func:`~sampler.graph.squared_threshold`); the
 #: default weight's ``d_min``, ``alpha`` and quantization ``scale`` are the same in every stage.
 Stages = namedtuple("Stages", ["targets", "d_maxs", "d2_maxs", "d_min", "alpha", "scale"])
 
