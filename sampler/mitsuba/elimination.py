@@ -86,20 +86,15 @@ def _wrap(d, count: int, first: int):
 class EliminationSamplerBase(LaneSampler):
     """Methods of the sampler; :func:`sampler_class` puts them on a subclass of the variant's
     ``mi.Sampler`` (seeding, counters and copies: :class:`~sampler.mitsuba.lanes.LaneSampler`).
-    Parameters, from XML or a dict:
+    Its parameters, from XML or a dict (name, type, default, meaning):
 
     .. list-table::
-       :header-rows: 1
 
-       * - Parameter
-         - Type
-         - Default
-         - Description
        * - ``sample_count``
          - integer
          - 64
-         - Samples per pixel, a power of two (other values are rounded
-           up with a warning).
+         - The size of the progressive sets: samples per pixel, a power of two (other values
+           are rounded up with a warning).
        * - ``seed``
          - integer
          - 0

@@ -79,21 +79,16 @@ def _tables(n: int, seed: int) -> _Tables:
 
 
 class Pmj02SamplerBase(LaneSampler):
-    """Methods of the ``pmj02`` sampler (see the module docstring).
+    """Methods of the ``pmj02`` sampler (see the module docstring). Parameter, type, default
+    and meaning of each row:
 
     .. list-table::
-       :header-rows: 1
 
-       * - Parameter
-         - Type
-         - Default
-         - Description
        * - ``sample_count``
          - integer
          - 64
-         - Samples per pixel, a power of two (other values are rounded up with a
-           warning), at most :data:`~sampler.mitsuba.pmj02_tables.MAX_COUNT`; the tables hold
-           that many samples.
+         - The tables' size, at most :data:`~sampler.mitsuba.pmj02_tables.MAX_COUNT`: samples
+           per pixel, a power of two (other values are rounded up with a warning).
        * - ``seed``
          - integer
          - 0

@@ -73,20 +73,16 @@ def _salt(seed: int) -> int:
 
 
 class SobolSamplerBase(LaneSampler):
-    """Methods of the ``sobol`` sampler (see the module docstring).
+    """Methods of the ``sobol`` sampler (see the module docstring); its parameters, with their
+    types and defaults:
 
     .. list-table::
-       :header-rows: 1
 
-       * - Parameter
-         - Type
-         - Default
-         - Description
        * - ``sample_count``
          - integer
          - 64
-         - Samples per pixel, a power of two (other values are rounded up with a
-           warning); it sets ``mi.render``'s lane layout, the sequence goes on past it.
+         - ``mi.render``'s lane layout (the sequence goes on past it): samples per pixel, a
+           power of two (other values are rounded up with a warning).
        * - ``seed``
          - integer
          - 0
