@@ -113,6 +113,11 @@ def sweep_half(sweep, space, sink, chunks):
     of rows; returns the sink, its ``counts`` prefix-summed in place (the half rows' ends)."""
     n = sweep.xt.shape[1]
     chunks = max(1, min(n, chunks))
+    if chunks == 1:  # serially: count, then store exactly (small sets: no probe, no settling)
+        total = _sweep_range(0, n, sweep, space, sink_with(sink, 0), 0, 0)
+        sink = sink_with(sink, total)
+        _sweep_range(0, n, sweep, space, sink, 0, total)
+        return _prefix_summed(sink)
     probe = np.unique(np.linspace(0, n - 1, min(n, 1024)).astype(np.int64))
     empty = sink_with(sink, 0)
     total = 0
@@ -124,8 +129,14 @@ def sweep_half(sweep, space, sink, chunks):
     _run(sweep, space, sink, plan)
     sink, again = settle(sink, plan)
     _run(sweep, space, sink, again)
+    return _prefix_summed(sink)
+
+
+@njit(cache=True)
+def _prefix_summed(sink):
+    """The sink with its ``counts`` prefix-summed in place."""
     counts = sink.counts
-    for p in range(1, n):
+    for p in range(1, counts.shape[0]):
         counts[p] += counts[p - 1]
     return sink
 
