@@ -15,6 +15,7 @@ llvm.configure()  # before anything can start Dr.Jit's LLVM backend
 from . import kernel_cache  # noqa: E402
 
 kernel_cache.refresh()  # before any kernel is loaded from numba's cache
+kernel_cache.launch_threads()  # before a cached kernel that links parallel code is loaded
 
 from .elimination import eliminate  # noqa: E402
 from .weights import r_max  # noqa: E402

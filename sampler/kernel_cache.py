@@ -16,6 +16,7 @@ import os
 import re
 from pathlib import Path
 
+import numba
 from numba.core.caching import CacheImpl
 
 __all__ = ["DIGEST_NAME", "cache_dirs", "kernel_modules", "refresh", "sources_digest"]
@@ -77,3 +78,11 @@ def refresh(root: Path = PACKAGE) -> None:
             partial.replace(stamp)
         except OSError:
             continue
+
+
+def launch_threads() -> None:
+    """Start numba's threading layer. A kernel loaded from the cache that calls parallel code
+    (``set_schedule`` reaches the parallel rounds) links against the layer's scheduler, which
+    numba starts only when it compiles or first runs a parallel function itself: a process
+    whose first call is such a cached serial kernel would jump into an unloaded scheduler."""
+    numba.get_num_threads()
