@@ -13,8 +13,8 @@ import numpy as np
 from numba import njit, prange
 
 from .primitives import (CELL_SLACK, add_axis_squares, chunk_regions, edge_value, even_bounds,
-                         offset, set_weight, settle, sink_parts, sink_with, stable_offsets,
-                         weight_sum)
+                         offset, prefix_summed, set_weight, settle, sink_parts, sink_with,
+                         stable_offsets, weight_sum)
 
 __all__ = ["GRID_MAX_DIM", "Grid", "Layout", "cell_runs_last_axis", "grid_csr", "grid_layout",
            "grid_sort", "grid_sort_parallel", "layout", "python_grid_csr", "python_grid_layout",
@@ -319,10 +319,7 @@ def grid_csr(grid, space, weight, sink, chunks):
     sink, again = settle(sink, plan)
     if again.used.shape[0] > 0:
         _grid_chunks(grid, space, weight, sink, again)
-    counts = sink.counts
-    for p in range(1, n):
-        counts[p] += counts[p - 1]
-    return sink
+    return prefix_summed(sink)
 
 
 # Python calls these, compiled functions their callees: numba 0.68 fails to box the arrays of

@@ -38,9 +38,10 @@ __all__ = [
     "CELL_SLACK", "Chunks", "Distances", "Offsets", "Quantized", "Space", "Weight",
     "add_axis_squares", "add_pair", "chunk_regions", "copy_edges", "distance2", "edge_value",
     "edge_values", "even_bounds", "half_weights", "max_degree", "mirror_pairs", "move_left",
-    "neighbor_row", "offset", "pair_weight", "parallel_chunks", "quantized_pair_weight",
-    "set_weight", "settle", "sink_for", "sink_parts", "sink_with", "sort_chunks", "space",
-    "squared_threshold", "stable_offsets", "trimmed", "weight", "weight_sum",
+    "neighbor_row", "offset", "pair_weight", "parallel_chunks", "prefix_summed",
+    "quantized_pair_weight", "set_weight", "settle", "sink_for", "sink_parts", "sink_with",
+    "sort_chunks", "space", "squared_threshold", "stable_offsets", "trimmed", "weight",
+    "weight_sum",
 ]
 
 # Cells and sweep windows are made this much wider than d_max, so rounding can never put two
@@ -381,6 +382,16 @@ def _trimmed(sink, size):
     if kind is Offsets:
         return lambda sink, size: Offsets(sink.counts, sink.nbr[:size], sink.wsum)
     return None
+
+
+@njit(cache=True)
+def prefix_summed(sink):
+    """The sink with its ``counts`` prefix-summed in place: the array that ``counts`` views
+    from its second entry on becomes the CSR's ``indptr``."""
+    counts = sink.counts
+    for p in range(1, counts.shape[0]):
+        counts[p] += counts[p - 1]
+    return sink
 
 
 @njit(cache=True)

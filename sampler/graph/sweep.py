@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit, prange
 
 from .primitives import (CELL_SLACK, Distances, add_axis_squares, chunk_regions, edge_values,
-                         even_bounds, mirror_pairs, settle, sink_with)
+                         even_bounds, mirror_pairs, prefix_summed, settle, sink_with)
 
 __all__ = ["Sweep", "python_sweep_graph", "sweep_graph", "sweep_half"]
 
@@ -117,7 +117,7 @@ def sweep_half(sweep, space, sink, chunks):
         total = _sweep_range(0, n, sweep, space, sink_with(sink, 0), 0, 0)
         sink = sink_with(sink, total)
         _sweep_range(0, n, sweep, space, sink, 0, total)
-        return _prefix_summed(sink)
+        return prefix_summed(sink)
     probe = np.unique(np.linspace(0, n - 1, min(n, 1024)).astype(np.int64))
     empty = sink_with(sink, 0)
     total = 0
@@ -129,16 +129,8 @@ def sweep_half(sweep, space, sink, chunks):
     _run(sweep, space, sink, plan)
     sink, again = settle(sink, plan)
     _run(sweep, space, sink, again)
-    return _prefix_summed(sink)
+    return prefix_summed(sink)
 
-
-@njit(cache=True)
-def _prefix_summed(sink):
-    """The sink with its ``counts`` prefix-summed in place."""
-    counts = sink.counts
-    for p in range(1, counts.shape[0]):
-        counts[p] += counts[p - 1]
-    return sink
 
 
 @njit(cache=True)

@@ -33,8 +33,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from .primitives import (add_axis_squares, chunk_regions, edge_value, mirror_pairs, settle,
-                         sink_for, sink_with)
+from .primitives import (add_axis_squares, chunk_regions, edge_value, mirror_pairs,
+                         prefix_summed, settle, sink_for, sink_with)
 
 __all__ = ["GROUP_LEVELS", "LEAF_SIZE", "Tree", "build_trees", "python_tree_graph", "tree_depth",
            "tree_graph"]
@@ -448,8 +448,7 @@ def tree_graph(x, space, weight, chunks):
     _run(tree, space, weight, sink, plan)
     sink, again = settle(sink, plan)
     _run(tree, space, weight, sink, again)
-    for p in range(1, n):
-        half_ptr[p + 1] += half_ptr[p]
+    sink = prefix_summed(sink)  # half_ptr's rows' ends
     indptr, nbr, values = mirror_pairs(half_ptr, sink.nbr, sink[2])
     return perm, indptr, nbr, values
 
